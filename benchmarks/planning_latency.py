@@ -1,0 +1,91 @@
+"""In-process planning latency: a 2 s window at 1 kHz from the FE steel strip, JR3-like delay.
+
+    python benchmarks/planning_latency.py [--calls 300]
+
+Writes benchmarks/results/planning_latency.json (median and p99 per estimator and profile).
+Target (issue "Damping core"): p99 <= 2 ms on the project machine for the default plan.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from emulator.physics.beam import StripBeam, StripProperties, decay_damping_ratio
+from vplus_bridge.core.filters import SensorFilter
+from vplus_bridge.core.geometry import Geometry
+from vplus_bridge.core.planner import Workpiece, plan
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def steel_window(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """2 s of the steel strip's clamp load at 1 kHz, from 10 % of L, 0.5 % noise."""
+    ei = 200e9 * 0.018 * 0.0005**3 / 12.0
+    props = StripProperties(0.50, 0.035 / 0.53, ei)
+    probe = StripBeam(props, [0.0] * 6)
+    beam = StripBeam(props, [decay_damping_ratio(float(probe.omega_n[0]), 0.1, 0.02, 30.0)] * 6)
+    beam.reset(0.053)
+    dt = 0.001
+    for _ in range(500):
+        beam.step(dt, 0.0, 0.0)
+    rng = np.random.default_rng(seed)
+    t = 0.5 + dt * np.arange(2000)
+    w = np.zeros((t.size, 6))
+    for i in range(t.size):
+        beam.step(dt, 0.0, 0.0)
+        w[i, 0], w[i, 4] = beam.load_on_clamp()
+    w[:, 4] += rng.normal(0.0, 0.005 * np.max(np.abs(w[:, 4])), t.size)
+    w[:, 0] += rng.normal(0.0, 0.005 * np.max(np.abs(w[:, 0])), t.size)
+    return t, w
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--calls", type=int, default=300)
+    args = ap.parse_args()
+    t, w = steel_window()
+    geometry = Geometry.build([0, 0, 1], [1, 0, 0], [0, 0, 0])
+    work = Workpiece(0.53, 0.035)
+    out: dict[str, object] = {
+        "window": "2 s at 1 kHz (2000 samples), steel strip FE model, 0.5 % noise",
+        "calls": args.calls,
+        "machine": {"python": platform.python_version(), "processor": platform.machine()},
+        "results": {},
+    }
+    results: dict[str, dict[str, float]] = {}
+    for estimator in ("fit", "extrema"):
+        for profile in ("smooth", "cosine"):
+            kw = dict(
+                estimator=estimator, profile=profile, sensor_filter=SensorFilter("delay", delay_s=0.128)
+            )
+            for _ in range(10):
+                plan(t, w, work, geometry, **kw)  # warm-up
+            times = []
+            for _ in range(args.calls):
+                t0 = time.perf_counter()
+                plan(t, w, work, geometry, **kw)
+                times.append(time.perf_counter() - t0)
+            ms = np.array(times) * 1e3
+            key = f"{estimator}+{profile}"
+            results[key] = {
+                "median_ms": float(np.median(ms)),
+                "p99_ms": float(np.percentile(ms, 99)),
+                "max_ms": float(np.max(ms)),
+            }
+            print(f"{key:16s} median {results[key]['median_ms']:.3f} ms  p99 {results[key]['p99_ms']:.3f} ms")
+    out["results"] = results
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "planning_latency.json").write_text(json.dumps(out, indent=2) + "\n")
+    print(f"wrote {RESULTS / 'planning_latency.json'}")
+    _ = math
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,129 @@
+"""Seed Section 3: the three-extrema estimator and the least-squares fit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from signals import Truth, window
+
+from vplus_bridge.core.errors import DampingError
+from vplus_bridge.core.extrema import ExtremumDetector, estimate_extrema
+from vplus_bridge.core.fit import MIN_FIT_PERIODS, estimate_fit
+
+FREQ_TOL = 0.005  # relative, issue bound
+AMP_TOL = 0.02  # relative
+ZETA_TOL = 0.002  # absolute
+SEED_EXACT = 1e-6  # relative, extrema estimator on clean signals
+SEEDS = range(10)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_fit_meets_the_spec_on_one_noisy_period_with_a_second_mode(seed: int) -> None:
+    truth = Truth()
+    t, y = window(truth, 1.0, 0.01, seed)
+    est = estimate_fit(t, y)
+    osc = est.oscillation
+    assert est.frequency_hz == pytest.approx(truth.frequency_hz, rel=FREQ_TOL)
+    assert osc.amplitude == pytest.approx(truth.amplitude, rel=AMP_TOL)
+    assert osc.damping_ratio == pytest.approx(truth.damping_ratio, abs=ZETA_TOL)
+    assert osc.reference_time_s == pytest.approx(t[-1])
+    assert osc.phase_rad == pytest.approx(truth.phase_rad, abs=0.02)
+    assert est.offset == pytest.approx(truth.offset, abs=0.02)
+    # The reported uncertainty is of the right size: the error is within 5 sigma.
+    assert abs(est.frequency_hz - truth.frequency_hz) < 5 * est.std["frequency_hz"] + 1e-9
+    assert est.second_mode is not None
+    assert est.second_mode.omega_rad_s == pytest.approx(truth.second_ratio * truth.omega, rel=0.01)
+
+
+def test_extrema_reproduce_the_seed_exactly_on_a_clean_signal() -> None:
+    # The seed's free response from x0 at rest, an extremum at t = 0 (before the window).
+    f, zeta, x0, offset, k = 1.7, 0.004, 0.8, -0.25, 3.0
+    w = 2 * math.pi * f
+    a = zeta * w / math.sqrt(1 - zeta**2)
+    t = np.arange(0.1, 2.5, 0.001)
+    force = k * x0 * np.exp(-a * t) * (np.cos(w * t) + a / w * np.sin(w * t)) + offset
+    est = estimate_extrema(t, force)
+    T = 2 * math.pi / w
+    t1, t2, t3 = est.extrema_times_s
+    assert (t1, t2, t3) == pytest.approx((T / 2, T, 1.5 * T), abs=1e-6)
+    osc = est.oscillation
+    assert osc.omega_rad_s == pytest.approx(w, rel=SEED_EXACT)
+    assert osc.alpha_per_s == pytest.approx(a, rel=SEED_EXACT)
+    assert est.offset == pytest.approx(offset, rel=SEED_EXACT)
+    # x0 at the third extremum (a minimum, at w t3 = 3 pi): F(T) - F_offset = -k x0 exp(-a t3)
+    assert osc.a == pytest.approx(-k * x0 * math.exp(-a * t3), rel=SEED_EXACT)
+    assert osc.reference_time_s == pytest.approx(t3, abs=1e-6)
+
+
+def test_detector_does_not_fire_on_noise_ripples() -> None:
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 3.0, 0.001)
+    y = np.cos(2 * math.pi * 1.5 * t) + rng.normal(0, 0.02, t.size)
+    det = ExtremumDetector(hysteresis=0.25 * np.ptp(y))
+    det.feed(y[:1000])
+    det.feed(y[1000:])  # incremental feeding gives the same extrema
+    # true extrema at k / 3 s, k = 1..8 (t = 0 is the window's edge, never reported)
+    times = t[[e.index for e in det.extrema]]
+    assert len(times) == 8
+    assert times == pytest.approx(np.arange(1, 9) / 3.0, abs=0.03)
+    assert [e.is_max for e in det.extrema] == [k % 2 == 0 for k in range(1, 9)]
+
+
+@pytest.mark.parametrize("estimator", [estimate_fit, estimate_extrema])
+def test_refusals(estimator) -> None:
+    t, y = window(Truth(), 2.0, 0.005, 0)
+    bad = y.copy()
+    bad[10] = np.nan
+    with pytest.raises(DampingError, match="non-finite"):
+        estimator(t, bad)
+    t2 = t.copy()
+    t2[20] = t2[19]
+    with pytest.raises(DampingError, match="increase strictly"):
+        estimator(t2, y)
+    with pytest.raises(DampingError, match="too few samples"):
+        estimator(t[:5], y[:5])
+    clipped = np.minimum(y, np.percentile(y, 90))
+    with pytest.raises(DampingError, match="clipped"):
+        estimator(t, clipped)
+    noise = np.random.default_rng(1).normal(0, 1, t.size)
+    with pytest.raises(DampingError):
+        estimator(t, noise)
+
+
+def test_fit_says_how_long_it_needs() -> None:
+    t, y = window(Truth(), 0.4, 0.001, 0)
+    with pytest.raises(DampingError, match=r"needs at least 0\.75 periods") as err:
+        estimate_fit(t, y)
+    assert err.value.field == "wrench.samples"
+    assert MIN_FIT_PERIODS == 0.75
+
+
+def test_extrema_needs_three_extrema() -> None:
+    t, y = window(Truth(second_fraction=0.0), 0.9, 0.001, 0)
+    with pytest.raises(DampingError, match="three confirmed extrema"):
+        estimate_extrema(t, y)
+
+
+def _freq_error(estimator, noise: float, seeds: range) -> float:
+    """95th percentile relative frequency error; inf where the estimator refuses."""
+    errs = []
+    for seed in seeds:
+        t, y = window(Truth(second_fraction=0.0), 2.0, noise, seed)
+        try:
+            errs.append(abs(estimator(t, y).frequency_hz / Truth().frequency_hz - 1))
+        except DampingError:
+            errs.append(math.inf)
+    return float(np.percentile(errs, 95))
+
+
+def test_noise_sweep_fit_outlasts_extrema() -> None:
+    """Smoke version of benchmarks/noise_sweep.py: where each estimator breaks down (> 1 %)."""
+    levels = [0.003, 0.03, 0.3]
+    fit = [_freq_error(estimate_fit, s, range(5)) for s in levels]
+    ext = [_freq_error(estimate_extrema, s, range(5)) for s in levels]
+    assert fit[0] < 1e-3 and ext[0] < 5e-3  # both fine at 0.3 % noise
+    assert fit[1] < 0.005  # the fit at 3 % noise is still within its spec
+    assert all(f <= e for f, e in zip(fit, ext, strict=True))  # the fit is never worse
+    assert fit[2] < 0.05 < ext[2] or ext[2] == math.inf  # at 30 % the extrema method is gone

@@ -1,0 +1,144 @@
+"""The in-process closed loop: the emulator's FE strip, a delayed noisy moment signal, the planner.
+
+Not the emulator service: only its beam physics (``emulator.physics.beam``), driven directly so
+that the damping core is tested against a multi-mode beam it shares no model code with. Used by
+the closed-loop acceptance tests and by ``vplus-bridge demo --in-process``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from emulator.physics.beam import StripBeam, StripProperties, decay_damping_ratio
+from vplus_bridge.core.filters import SensorFilter
+from vplus_bridge.core.geometry import Geometry
+from vplus_bridge.core.planner import Plan, Workpiece, plan
+
+BEAM_AXIS = np.array([0.0, 0.0, 1.0])
+DEFLECTION_AXIS = np.array([1.0, 0.0, 0.0])
+CLAMP_POINT = np.array([0.0, 0.0, 0.06])
+
+
+@dataclass(frozen=True)
+class Strip:
+    name: str
+    length_m: float
+    width_m: float
+    thickness_m: float
+    mass_kg: float
+    youngs_pa: float
+    grip_m: float = 0.03
+
+    def beam(self) -> StripBeam:
+        free = self.length_m - self.grip_m
+        ei = self.youngs_pa * self.width_m * self.thickness_m**3 / 12.0
+        props = StripProperties(free, self.mass_kg / self.length_m, ei)
+        probe = StripBeam(props, [0.0] * 6)
+        zeta1 = decay_damping_ratio(float(probe.omega_n[0]), 0.10, 0.02, 30.0)
+        return StripBeam(props, [zeta1] * 6)
+
+
+STEEL = Strip("steel", 0.53, 0.018, 0.0005, 0.035, 200e9)
+ALUMINIUM = Strip("aluminium", 1.00, 0.015, 0.002, 0.080, 69e9)
+BRASS = Strip("brass", 0.73, 0.010, 0.002, 0.118, 100e9)
+STRIPS = (STEEL, ALUMINIUM, BRASS)
+
+
+@dataclass
+class LoopResult:
+    plan: Plan
+    initial_amplitude: float  # tip, fraction of L, at the release
+    start_amplitude: float  # tip, fraction of L, envelope when the motion starts
+    residual: float  # tip, fraction of L, after the motion
+
+
+def _wrench(force_d: np.ndarray, moment_a: np.ndarray) -> np.ndarray:
+    """Sensor-frame samples for loads along d = x and a = y at the clamp point."""
+    n = force_d.size
+    w = np.zeros((n, 6))
+    w[:, 0] = force_d
+    w[:, 4] = moment_a + CLAMP_POINT[2] * force_d  # M_sensor = M_c + c x F
+    w[:, 2] = -0.3  # an uncalibrated offset on an unused channel
+    w[:, 4] += 0.02  # and on the signal channel
+    return w
+
+
+def run(
+    strip: Strip,
+    initial_fraction: float = 0.10,
+    model: str = "cantilever",
+    profile: str = "smooth",
+    delay_s: float = 0.128,
+    noise_fraction: float = 0.005,
+    seed: int = 0,
+    settle_s: float = 0.5,
+    window_s: float = 1.0,
+    dt_s: float = 0.001,
+    estimator: str = "fit",
+) -> LoopResult:
+    rng = np.random.default_rng(seed)
+    beam = strip.beam()
+    L = strip.length_m
+    beam.reset(initial_fraction * L)
+    period = 2.0 * math.pi / float(beam.damped_omega[0])
+    # Free decay until the window (plus the filter delay) is complete.
+    t_end_window = settle_s + window_s
+    n_free = round((t_end_window) / dt_s)
+    t = np.arange(n_free + 1) * dt_s
+    force = np.empty(t.size)
+    moment = np.empty(t.size)
+    tip = np.empty(t.size)
+    for i in range(t.size):
+        if i:
+            beam.step(dt_s, 0.0, 0.0)
+        force[i], moment[i] = beam.load_on_clamp()
+        tip[i] = beam.tip_deflection_m
+    amp_moment = float(np.max(np.abs(moment)))
+    # What the sensor shows at time t is the load at t - delay, plus noise.
+    sel = t >= settle_s
+    t_win = t[sel]
+    src = t_win - delay_s
+    f_meas = np.interp(src, t, force) + rng.normal(0, noise_fraction * amp_moment / 0.3, t_win.size)
+    m_meas = np.interp(src, t, moment) + rng.normal(0, noise_fraction * amp_moment, t_win.size)
+    geometry = Geometry.build(BEAM_AXIS, DEFLECTION_AXIS, CLAMP_POINT, "moment")
+    flt = SensorFilter("delay", delay_s=delay_s) if delay_s > 0 else SensorFilter()
+    p = plan(
+        t_win,
+        _wrench(f_meas, m_meas),
+        Workpiece(L, strip.mass_kg, strip.grip_m),
+        geometry,
+        model=model,
+        profile=profile,
+        sensor_filter=flt,
+        estimator=estimator,
+    )
+    # Free decay until the motion starts, then the motion, then a free tail.
+    prof = p.profile
+    t_now = t[-1]
+    rot = p.motion_kind == "rotation"
+    tail = 2.0 * period
+    steps = math.ceil((prof.end_s + tail - t_now) / dt_s)
+    tips = np.empty(steps)
+    times = t_now + dt_s * (np.arange(steps) + 1)
+    start_env = None
+    for i in range(steps):
+        mid = t_now + dt_s * (i + 0.5)
+        acc = float(prof.acceleration(mid))
+        beam.step(dt_s, 0.0 if rot else acc, acc if rot else 0.0)
+        tips[i] = beam.tip_deflection_m
+        if start_env is None and times[i] >= prof.start_s:
+            start_env = _envelope(beam)
+    after = times >= prof.end_s
+    residual = float(np.max(np.abs(tips[after])))
+    return LoopResult(p, initial_fraction, (start_env or 0.0) / L, residual / L)
+
+
+def _envelope(beam: StripBeam) -> float:
+    """Amplitude of the first mode's tip motion from its state (m)."""
+    w = float(beam.damped_omega[0])
+    eta, eta_dot = beam.eta[0], beam.eta_dot[0]
+    zeta_w = beam.zeta[0] * beam.omega_n[0]
+    return abs(beam.tip_shape[0]) * math.hypot(eta, (eta_dot + zeta_w * eta) / w)
