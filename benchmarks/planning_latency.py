@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import butter, lfilter
 
 from emulator.physics.beam import StripBeam, StripProperties, decay_damping_ratio
 from vplus_bridge.core.filters import SensorFilter
@@ -25,22 +26,26 @@ from vplus_bridge.core.planner import Workpiece, plan
 RESULTS = Path(__file__).parent / "results"
 
 
-def steel_window(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """2 s of the steel strip's clamp load at 1 kHz, from 10 % of L, 0.5 % noise."""
+def steel_window(seed: int = 0, lowpass: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """2 s of the steel strip's clamp load at 1 kHz, from 10 % of L, 0.5 % noise.
+
+    ``lowpass`` = (b, a) filters the load from the release on, as a sensor filter would.
+    """
     ei = 200e9 * 0.018 * 0.0005**3 / 12.0
     props = StripProperties(0.50, 0.035 / 0.53, ei)
     probe = StripBeam(props, [0.0] * 6)
     beam = StripBeam(props, [decay_damping_ratio(float(probe.omega_n[0]), 0.1, 0.02, 30.0)] * 6)
     beam.reset(0.053)
     dt = 0.001
-    for _ in range(500):
+    history = np.zeros((2500, 6))
+    for i in range(history.shape[0]):
         beam.step(dt, 0.0, 0.0)
+        history[i, 0], history[i, 4] = beam.load_on_clamp()
+    if lowpass is not None:
+        history = lfilter(lowpass[0], lowpass[1], history, axis=0)
     rng = np.random.default_rng(seed)
     t = 0.5 + dt * np.arange(2000)
-    w = np.zeros((t.size, 6))
-    for i in range(t.size):
-        beam.step(dt, 0.0, 0.0)
-        w[i, 0], w[i, 4] = beam.load_on_clamp()
+    w = history[500:].copy()
     w[:, 4] += rng.normal(0.0, 0.005 * np.max(np.abs(w[:, 4])), t.size)
     w[:, 0] += rng.normal(0.0, 0.005 * np.max(np.abs(w[:, 0])), t.size)
     return t, w
@@ -51,10 +56,15 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=300)
     args = ap.parse_args()
     t, w = steel_window()
+    # The extrema method needs the second mode filtered out (the seed used JR3 filter 4).
+    lp_b, lp_a = butter(4, 4.0, fs=1000.0)
+    t_lp, w_lp = steel_window(lowpass=(lp_b, lp_a))
+    lowpass = SensorFilter("iir", b=tuple(lp_b), a=tuple(lp_a), sample_rate_hz=1000.0)
     geometry = Geometry.build([0, 0, 1], [1, 0, 0], [0, 0, 0])
     work = Workpiece(0.53, 0.035)
     out: dict[str, object] = {
-        "window": "2 s at 1 kHz (2000 samples), steel strip FE model, 0.5 % noise",
+        "window": "2 s at 1 kHz (2000 samples), steel strip FE model, 0.5 % noise; "
+        "fit: 128 ms delay; extrema: 4th-order 4 Hz Butterworth (declared as iir)",
         "calls": args.calls,
         "machine": {"python": platform.python_version(), "processor": platform.machine()},
         "results": {},
@@ -62,15 +72,15 @@ def main() -> None:
     results: dict[str, dict[str, float]] = {}
     for estimator in ("fit", "extrema"):
         for profile in ("smooth", "cosine"):
-            kw = dict(
-                estimator=estimator, profile=profile, sensor_filter=SensorFilter("delay", delay_s=0.128)
-            )
+            flt = SensorFilter("delay", delay_s=0.128) if estimator == "fit" else lowpass
+            tt, ww = (t, w) if estimator == "fit" else (t_lp, w_lp)
+            kw = dict(estimator=estimator, profile=profile, sensor_filter=flt)
             for _ in range(10):
-                plan(t, w, work, geometry, **kw)  # warm-up
+                plan(tt, ww, work, geometry, **kw)  # warm-up
             times = []
             for _ in range(args.calls):
                 t0 = time.perf_counter()
-                plan(t, w, work, geometry, **kw)
+                plan(tt, ww, work, geometry, **kw)
                 times.append(time.perf_counter() - t0)
             ms = np.array(times) * 1e3
             key = f"{estimator}+{profile}"

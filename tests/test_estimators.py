@@ -106,24 +106,26 @@ def test_extrema_needs_three_extrema() -> None:
         estimate_extrema(t, y)
 
 
-def _freq_error(estimator, noise: float, seeds: range) -> float:
-    """95th percentile relative frequency error; inf where the estimator refuses."""
-    errs = []
+def _sweep(estimator, noise: float, seeds: range) -> tuple[float, int]:
+    """(95th percentile relative frequency error of the answers, number of refusals)."""
+    errs, refused = [], 0
     for seed in seeds:
         t, y = window(Truth(second_fraction=0.0), 2.0, noise, seed)
         try:
             errs.append(abs(estimator(t, y).frequency_hz / Truth().frequency_hz - 1))
         except DampingError:
-            errs.append(math.inf)
-    return float(np.percentile(errs, 95))
+            refused += 1
+    return (float(np.percentile(errs, 95)) if errs else math.inf), refused
 
 
 def test_noise_sweep_fit_outlasts_extrema() -> None:
     """Smoke version of benchmarks/noise_sweep.py: where each estimator breaks down (> 1 %)."""
-    levels = [0.003, 0.03, 0.3]
-    fit = [_freq_error(estimate_fit, s, range(5)) for s in levels]
-    ext = [_freq_error(estimate_extrema, s, range(5)) for s in levels]
-    assert fit[0] < 1e-3 and ext[0] < 5e-3  # both fine at 0.3 % noise
-    assert fit[1] < 0.005  # the fit at 3 % noise is still within its spec
-    assert all(f <= e for f, e in zip(fit, ext, strict=True))  # the fit is never worse
-    assert fit[2] < 0.05 < ext[2] or ext[2] == math.inf  # at 30 % the extrema method is gone
+    seeds = range(6)
+    fit_low, ext_low = _sweep(estimate_fit, 0.003, seeds), _sweep(estimate_extrema, 0.003, seeds)
+    assert fit_low == (pytest.approx(0, abs=1e-3), 0) and ext_low[0] < 5e-3 and ext_low[1] == 0
+    fit_mid, ext_mid = _sweep(estimate_fit, 0.03, seeds), _sweep(estimate_extrema, 0.03, seeds)
+    assert fit_mid[0] < FREQ_TOL and fit_mid[1] == 0  # the fit at 3 % noise is within its spec
+    assert fit_mid[0] < ext_mid[0]
+    fit_hi, ext_hi = _sweep(estimate_fit, 0.3, seeds), _sweep(estimate_extrema, 0.3, seeds)
+    assert fit_hi[0] < 0.01 and fit_hi[1] == 0  # the fit still answers at 30 %
+    assert ext_hi[0] > 0.01 or ext_hi[1] > 0  # the extrema method has broken down (or refuses)

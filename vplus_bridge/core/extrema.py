@@ -16,7 +16,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from vplus_bridge.core.errors import DampingError
 from vplus_bridge.core.estimate import SignalEstimate
-from vplus_bridge.core.signal_checks import as_series, check_not_clipped, noise_sigma
+from vplus_bridge.core.signal_checks import (
+    as_series,
+    check_no_slower_component,
+    check_not_clipped,
+    noise_sigma,
+)
 from vplus_bridge.core.sinusoid import DampedSinusoid
 
 FloatArray = NDArray[np.float64]
@@ -126,6 +131,19 @@ def seed_formulas(
     return omega, alpha, offset, f_t - offset
 
 
+def _check_dominant(
+    t: FloatArray, v: FloatArray, omega: float, alpha: float, t_ref: float, field: str
+) -> None:
+    """The extrema must belong to the window's dominant oscillation, not to a faster ripple on it."""
+    tau = t - t_ref
+    env = np.exp(-alpha * tau)
+    basis = np.vstack([np.ones_like(tau), env * np.cos(omega * tau), env * np.sin(omega * tau)]).T
+    coef, *_ = np.linalg.lstsq(basis, v, rcond=None)
+    resid = v - basis @ coef
+    amplitude = float(np.hypot(coef[1], coef[2]))
+    check_no_slower_component(tau, resid, amplitude, omega / (2 * math.pi), f"{field}.samples")
+
+
 def estimate_extrema(t_s: ArrayLike, y: ArrayLike, field: str = "wrench") -> SignalEstimate:
     """Estimate the oscillation from the first three confirmed extrema of the window.
 
@@ -155,6 +173,7 @@ def estimate_extrema(t_s: ArrayLike, y: ArrayLike, field: str = "wrench") -> Sig
     refined = [refine_extremum(t, v, e.index, half_width) for e in first]
     (t1, f0, s0), (t2, f_half, s1), (t3, f_t, s2) = refined
     omega, alpha, offset, amp = seed_formulas(t1, f0, t3, f_half, f_t)
+    _check_dominant(t, v, omega, alpha, t3, field)
 
     # Uncertainties: propagate the extremum value errors through the seed's formulas.
     values = np.array([f0, f_half, f_t])

@@ -20,7 +20,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from vplus_bridge.core.errors import DampingError
 from vplus_bridge.core.estimate import SecondMode, SignalEstimate
-from vplus_bridge.core.signal_checks import as_series, check_not_clipped, noise_sigma
+from vplus_bridge.core.signal_checks import (
+    as_series,
+    check_no_slower_component,
+    check_not_clipped,
+    noise_sigma,
+)
 from vplus_bridge.core.sinusoid import DampedSinusoid
 
 FloatArray = NDArray[np.float64]
@@ -222,6 +227,7 @@ def estimate_fit(t_s: ArrayLike, y_in: ArrayLike, field: str = "wrench") -> Sign
             f"no oscillation above the noise: envelope {mid_env:.3g} against residual RMS "
             f"{rms:.3g} (SNR {snr:.2f} < {MIN_SNR})",
         )
+    check_no_slower_component(tau, resid, amplitude, omega / (2 * math.pi), f"{field}.samples")
     zeta = alpha / math.hypot(alpha, omega)
     if zeta < MIN_DAMPING_RATIO:
         raise DampingError(

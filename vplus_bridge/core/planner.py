@@ -183,8 +183,13 @@ def plan(
     controller_latency_s: float = 0.05,
     cycle_s: float = 0.016,
     limits: MotionLimits | None = None,
+    signal_estimate: SignalEstimate | None = None,
 ) -> Plan:
-    """Estimate the oscillation in a wrench window and plan one adjustment motion."""
+    """Estimate the oscillation in a wrench window and plan one adjustment motion.
+
+    ``signal_estimate`` is an estimate of this very window's scalar signal made already (the
+    streaming endpoint's readiness check), used instead of estimating again.
+    """
     warnings: list[str] = []
     limits = limits or MotionLimits()
     sensor_filter = sensor_filter or SensorFilter()
@@ -215,7 +220,10 @@ def plan(
     else:
         d = geometry.deflection_axis
     signal = scalar_signal(w, geometry, d)
-    est = estimate_fit(t, signal) if estimator == "fit" else estimate_extrema(t, signal)
+    if signal_estimate is not None:
+        est = signal_estimate
+    else:
+        est = estimate_fit(t, signal) if estimator == "fit" else estimate_extrema(t, signal)
     osc_meas = est.oscillation
 
     # Filter compensation: exact for a damped sinusoid, H evaluated at s = -alpha + i omega.

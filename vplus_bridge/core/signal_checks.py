@@ -84,3 +84,29 @@ def noise_sigma(v: FloatArray) -> float:
     # Var of a 4th difference of white noise is 70 sigma^2; its median is 0, and
     # 1.4826 * median(|x|) -> sigma for a Gaussian.
     return float(1.4826 * np.median(np.abs(d4)) / np.sqrt(70.0))
+
+
+#: A trend in the residual larger than this fraction of the oscillation means the estimate is
+#: not the window's dominant oscillation: a slower one is there (the first mode, when only the
+#: second was resolved in a short window) or a faster one displaced the extrema.
+SLOW_TREND_FRACTION = 0.10
+
+
+def check_no_slower_component(
+    tau: FloatArray, resid: FloatArray, amplitude: float, estimated_hz: float, field: str = "wrench.samples"
+) -> None:
+    """Refuse when the residual of an estimate holds a trend (a slower oscillation)."""
+    span = float(tau[-1] - tau[0]) or 1.0
+    x = 2.0 * (tau - tau[0]) / span - 1.0
+    basis = np.vstack([np.ones_like(x), x, 1.5 * x * x - 0.5]).T
+    coef, *_ = np.linalg.lstsq(basis, resid, rcond=None)
+    trend = basis[:, 1:] @ coef[1:]
+    peak = float(np.max(np.abs(trend)))
+    noise = float(np.std(resid - basis @ coef))
+    if peak > SLOW_TREND_FRACTION * amplitude and peak > 5.0 * noise / np.sqrt(max(tau.size / 3.0, 1.0)):
+        raise DampingError(
+            field,
+            f"the {estimated_hz:.3g} Hz estimate leaves a trend of {peak:.3g} against its amplitude "
+            f"{amplitude:.3g}: a slower oscillation is in the window (too short for the dominant mode?) "
+            "or a faster mode displaces the extrema (low-pass the signal, or use the fit estimator)",
+        )

@@ -1,0 +1,1 @@
+"""HTTP/WebSocket layer of the bridge: schemas, dependencies, routers."""

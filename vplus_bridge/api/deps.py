@@ -1,0 +1,46 @@
+"""Typed dependencies: settings, the plan store, authentication."""
+
+from __future__ import annotations
+
+import hmac
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request, WebSocket, status
+
+from vplus_bridge.settings import Settings
+from vplus_bridge.storage import PlanStore
+
+
+def get_app_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_store(request: Request) -> PlanStore:
+    return request.app.state.store
+
+
+SettingsDep = Annotated[Settings, Depends(get_app_settings)]
+StoreDep = Annotated[PlanStore, Depends(get_store)]
+
+
+def token_ok(settings: Settings, authorization: str | None) -> bool:
+    """Constant-time check of ``Authorization: Bearer <token>``; always true without a token."""
+    if settings.api_token is None:
+        return True
+    expected = ("Bearer " + settings.api_token.get_secret_value()).encode()
+    given = (authorization or "").encode()
+    return hmac.compare_digest(given, expected)
+
+
+def require_token(request: Request, settings: SettingsDep) -> None:
+    if not token_ok(settings, request.headers.get("authorization")):
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED,
+            detail="missing or wrong bearer token",
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+
+
+def websocket_token_ok(websocket: WebSocket) -> bool:
+    settings: Settings = websocket.app.state.settings
+    return token_ok(settings, websocket.headers.get("authorization"))

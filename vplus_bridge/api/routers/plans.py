@@ -1,0 +1,65 @@
+"""``/v1/plans``: create, read, list plans; download the V+ program."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException, Query, status
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import Response
+
+from vplus_bridge.api.deps import SettingsDep, StoreDep
+from vplus_bridge.api.schemas import PlanList, PlanRequest, PlanResponse
+from vplus_bridge.service import make_plan
+
+router = APIRouter(prefix="/v1/plans", tags=["plans"])
+
+
+@router.post("", status_code=status.HTTP_201_CREATED, response_model=PlanResponse)
+async def create_plan(req: PlanRequest, settings: SettingsDep, store: StoreDep) -> dict[str, Any]:
+    """Estimate the oscillation in the wrench window and plan one adjustment motion."""
+    planned = await run_in_threadpool(make_plan, req, settings)
+    await run_in_threadpool(
+        store.put,
+        planned.plan_id,
+        planned.created_at,
+        req.program_name,
+        req.model_dump(mode="json", exclude={"wrench"}),
+        planned.response,
+        planned.program_text,
+    )
+    return planned.response
+
+
+@router.get("", response_model=PlanList)
+def list_plans(
+    store: StoreDep,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+    offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
+) -> dict[str, Any]:
+    total, items = store.list(limit, offset)
+    return {"total": total, "limit": limit, "offset": offset, "items": items}
+
+
+@router.get("/{plan_id}", response_model=PlanResponse)
+def get_plan(plan_id: str, store: StoreDep) -> dict[str, Any]:
+    found = store.get(plan_id)
+    if found is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, detail=f"no plan {plan_id!r}")
+    return found
+
+
+@router.get(
+    "/{plan_id}/program.v2", response_class=Response, responses={200: {"content": {"text/plain": {}}}}
+)
+def get_program(plan_id: str, store: StoreDep) -> Response:
+    """The V+ program as a file (CR LF line ends)."""
+    found = store.program(plan_id)
+    if found is None:
+        raise HTTPException(status.HTTP_404_NOT_FOUND, detail=f"no plan {plan_id!r}")
+    name, text = found
+    return Response(
+        content=text.encode("ascii", errors="replace"),
+        media_type="text/plain",
+        headers={"Content-Disposition": f"attachment; filename={name}.v2"},
+    )

@@ -1,0 +1,46 @@
+"""The bridge application: ``create_app(settings=None)`` joins the routers in one place."""
+
+from __future__ import annotations
+
+import gc
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import APIRouter, Depends, FastAPI
+
+from vplus_bridge import __version__
+from vplus_bridge.api import errors
+from vplus_bridge.api.deps import require_token
+from vplus_bridge.api.limits import BodySizeLimit
+from vplus_bridge.api.routers import health, plans, streams
+from vplus_bridge.settings import Settings, get_settings
+from vplus_bridge.storage import PlanStore
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """Build the service; ``settings`` default to the environment (``VPLUS_BRIDGE_*``)."""
+    settings = settings or get_settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # Start-up objects never become garbage: keep them out of the collector's full scans,
+        # which otherwise put tens of milliseconds on a request now and then.
+        gc.freeze()
+        yield
+
+    app = FastAPI(
+        title="vplus-bridge",
+        version=__version__,
+        description="Active damping of oscillating deformable linear objects: plans, V+ programs, RX130 setpoints.",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    app.state.store = PlanStore(settings.database_path)
+    errors.install(app)
+    app.include_router(health.router)
+    v1 = APIRouter(dependencies=[Depends(require_token)])
+    v1.include_router(plans.router)
+    app.include_router(v1)
+    app.include_router(streams.router)  # authenticates in its handshake
+    app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    return app

@@ -1,0 +1,1 @@
+"""RX130 kinematics and joint setpoints for the bridge (independent of the emulator's)."""

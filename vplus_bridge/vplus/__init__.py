@@ -1,0 +1,1 @@
+"""V+ program text for the adjustment motion."""

@@ -1,0 +1,161 @@
+"""Generate the adjustment motion as a self-contained V+ program.
+
+Layout of the program (see ``docs/vplus.md`` for the conventions):
+
+1. a header comment (plan id, workpiece, model, estimate, generation time);
+2. the guard: with joint setpoints, the robot must be at the rest pose the plan was made for
+   (every joint within ``REST_TOLERANCE_DEG``), else it TYPEs why and RETURNs without moving;
+3. the setpoints, built by assignments (``SET #pt[i] = #PPOINT(...)`` in joint space, or
+   ``SET pt[i] = start:TRANS(...)`` tool-frame offsets from ``HERE`` without a robot model);
+4. the timed motion: ``DELAY wait`` (the program's one parameter, seconds until the planned
+   start), then one ``MOVE``/``MOVES`` per trajectory cycle, each with ``DURATION`` of that
+   segment, ``BREAK``, and the speed, acceleration and duration settings restored.
+
+All numbers are written with at most 4 decimals (V+ reals are 32-bit: ~7 significant digits).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vplus_bridge.robot.transforms import rot_axis, transform, zyz_euler
+from vplus_bridge.vplus.names import check_name
+
+FloatArray = NDArray[np.float64]
+REST_TOLERANCE_DEG = 0.05
+
+
+@dataclass(frozen=True)
+class ProgramHeader:
+    plan_id: str
+    generated_at: str
+    lines: tuple[str, ...]  # free-form "key: value" lines (workpiece, model, estimate, motion)
+
+
+def _f(x: float, digits: int = 4) -> str:
+    """Fixed-point text; never "-0.0000"."""
+    s = f"{x:.{digits}f}"
+    return s[1:] if s.startswith("-") and float(s) == 0.0 else s
+
+
+def _header(name: str, header: ProgramHeader) -> list[str]:
+    out = [
+        f".PROGRAM {name}(wait)",
+        "; vplus-bridge adjustment motion (generated; do not edit)",
+        f"; plan: {header.plan_id}",
+        f"; generated: {header.generated_at}",
+    ]
+    out += [f"; {line}" for line in header.lines]
+    out.append("; wait: seconds from EXECUTE/CALL to the planned start of the motion (0 = now)")
+    return out
+
+
+def _motion_block(name: str, count: int, dur: Sequence[float], move: str, target: str) -> list[str]:
+    lines = [f"    dur[{i + 1}] = {_f(d)}" for i, d in enumerate(dur)]
+    lines += [
+        f"    n = {count}",
+        "    IF wait > 0 THEN",
+        "        DELAY wait",
+        "    END",
+        "    SPEED 100 ALWAYS",
+        "    ACCEL 100, 100",
+        "    FOR i = 1 TO n",
+        "        DURATION dur[i]",
+        f"        {move} {target}[i]",
+        "    END",
+        "    BREAK",
+        "    DURATION 0 ALWAYS",
+        "    SPEED 100 ALWAYS",
+        "    ACCEL 100, 100",
+        f'    TYPE "{name}: adjustment done"',
+        "    RETURN",
+        ".END",
+    ]
+    return lines
+
+
+def segment_durations(t_s: FloatArray) -> list[float]:
+    """Duration of each segment ending at samples 1..N-1 (the first sample is the start pose)."""
+    return [float(x) for x in np.diff(t_s)]
+
+
+def joint_program(
+    name: str,
+    header: ProgramHeader,
+    rest_joints_deg: Sequence[float],
+    t_s: FloatArray,
+    joints_deg: FloatArray,
+) -> str:
+    """Program moving through joint setpoints (controller convention, deg); CR LF line ends."""
+    check_name(name)
+    n = len(t_s) - 1
+    lines = _header(name, header)
+    lines += [
+        f"    AUTO REAL jt[6], rest[6], dur[{n}], i, n, ok",
+        f"    AUTO LOC #here, #pt[{n}]",
+        "    ; guard: the robot must be at the rest pose the plan was made for",
+    ]
+    lines += [f"    rest[{j + 1}] = {_f(q)}" for j, q in enumerate(rest_joints_deg)]
+    lines += [
+        "    HERE #here",
+        "    DECOMPOSE jt[1] = #here",
+        "    ok = TRUE",
+        "    FOR i = 1 TO 6",
+        f"        IF ABS(jt[i]-rest[i]) > {REST_TOLERANCE_DEG} THEN",
+        "            ok = FALSE",
+        "        END",
+        "    END",
+        "    IF NOT ok THEN",
+        f'        TYPE "{name}: robot is not at the planned rest pose; no motion"',
+        "        RETURN",
+        "    END",
+        "    ; joint setpoints (deg), one per trajectory cycle",
+    ]
+    for i, q in enumerate(joints_deg[1:], start=1):
+        lines.append(f"    SET #pt[{i}] = #PPOINT({', '.join(_f(float(v)) for v in q)})")
+    lines += _motion_block(name, n, segment_durations(t_s), "MOVE", "#pt")
+    return "\r\n".join(lines) + "\r\n"
+
+
+def cartesian_program(
+    name: str,
+    header: ProgramHeader,
+    t_s: FloatArray,
+    values: FloatArray,
+    kind: str,
+    axis_sensor: FloatArray,
+    clamp_point_m: FloatArray,
+) -> str:
+    """Program moving by tool-frame offsets from ``HERE`` (assumes TOOL = the sensor frame)."""
+    check_name(name)
+    n = len(t_s) - 1
+    lines = _header(name, header)
+    lines += [
+        f"    AUTO REAL dur[{n}], i, n",
+        f"    AUTO LOC start, pt[{n}]",
+        "    ; no robot model: offsets in the tool frame, which must be the sensor frame (TOOL)",
+        "    HERE start",
+    ]
+    for i, v in enumerate(values[1:], start=1):
+        x, y, z, yaw, pitch, roll = tool_offset(kind, axis_sensor, clamp_point_m, float(v))
+        args = ", ".join(_f(a) for a in (x, y, z, yaw, pitch, roll))
+        lines.append(f"    SET pt[{i}] = start:TRANS({args})")
+    lines += _motion_block(name, n, segment_durations(t_s), "MOVES", "pt")
+    return "\r\n".join(lines) + "\r\n"
+
+
+def tool_offset(kind: str, axis: FloatArray, clamp_m: FloatArray, value: float) -> tuple[float, ...]:
+    """Tool-frame offset (mm, deg: x, y, z, yaw, pitch, roll Z-Y-Z') for one motion value."""
+    if kind == "translation":
+        p = axis * value * 1000.0
+        return (float(p[0]), float(p[1]), float(p[2]), 0.0, 0.0, 0.0)
+    R = rot_axis(axis, value)
+    T = transform(np.eye(3), clamp_m) @ transform(R, [0, 0, 0]) @ transform(np.eye(3), -clamp_m)
+    yaw, pitch, roll = zyz_euler(T[:3, :3])
+    p = T[:3, 3] * 1000.0
+    return (float(p[0]), float(p[1]), float(p[2]), math.degrees(yaw), math.degrees(pitch), math.degrees(roll))
