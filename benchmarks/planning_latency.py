@@ -26,7 +26,9 @@ from vplus_bridge.core.planner import Workpiece, plan
 RESULTS = Path(__file__).parent / "results"
 
 
-def steel_window(seed: int = 0, lowpass: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def steel_window(
+    seed: int = 0, lowpass: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """2 s of the steel strip's clamp load at 1 kHz, from 10 % of L, 0.5 % noise.
 
     ``lowpass`` = (b, a) filters the load from the release on, as a sensor filter would.

@@ -170,6 +170,28 @@ class StripBeam:
         self.acc_u, self.acc_theta = acc_u, acc_theta
         self.eta_ddot = force - 2.0 * self.zeta * self.omega_n * self.eta_dot - self.omega_n**2 * self.eta
 
+    def step_block(self, n: int, dt: float, acc_u: float, acc_theta: float) -> tuple[FloatArray, FloatArray]:
+        """``n`` steps with the same held accelerations; returns (tip deflections (n,), modal
+        accelerations (n, modes)) after each step. Same result as ``n`` calls of ``step``."""
+        if dt != self._dt:
+            self._discretise(dt)
+        force = -(self.part_u * acc_u + self.part_t * acc_theta)
+        x_ss = force / self.omega_n**2
+        e, v = self.eta - x_ss, self.eta_dot
+        es, vs = np.empty((n, self.modes)), np.empty((n, self.modes))
+        for k in range(n):
+            e, v = self._a11 * e + self._a12 * v, self._a21 * e + self._a22 * v
+            es[k], vs[k] = e, v
+        etas = es + x_ss
+        acc = force - 2.0 * self.zeta * self.omega_n * vs - self.omega_n**2 * etas
+        self.eta, self.eta_dot, self.eta_ddot = etas[-1].copy(), vs[-1].copy(), acc[-1].copy()
+        self.acc_u, self.acc_theta = acc_u, acc_theta
+        return etas @ self.tip_shape, acc
+
+    def elastic_load(self, eta_ddot: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The part of the clamp load due to bending alone (force along d, moment about a), per row."""
+        return -(eta_ddot @ self.part_u), -(eta_ddot @ self.part_t)
+
     @property
     def tip_deflection_m(self) -> float:
         """Tip deflection relative to the clamp's rigid-body line (m, +d)."""

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emulator.physics.beam import StripBeam, StripProperties, decay_damping_ratio
+from emulator.physics.beam import StripBeam
+from emulator.physics.workpieces import ALUMINIUM, BRASS, STEEL, Strip
 from vplus_bridge.core.filters import SensorFilter
 from vplus_bridge.core.geometry import Geometry
 from vplus_bridge.core.planner import Plan, Workpiece, plan
@@ -22,28 +23,6 @@ DEFLECTION_AXIS = np.array([1.0, 0.0, 0.0])
 CLAMP_POINT = np.array([0.0, 0.0, 0.06])
 
 
-@dataclass(frozen=True)
-class Strip:
-    name: str
-    length_m: float
-    width_m: float
-    thickness_m: float
-    mass_kg: float
-    youngs_pa: float
-    grip_m: float = 0.03
-
-    def beam(self) -> StripBeam:
-        free = self.length_m - self.grip_m
-        ei = self.youngs_pa * self.width_m * self.thickness_m**3 / 12.0
-        props = StripProperties(free, self.mass_kg / self.length_m, ei)
-        probe = StripBeam(props, [0.0] * 6)
-        zeta1 = decay_damping_ratio(float(probe.omega_n[0]), 0.10, 0.02, 30.0)
-        return StripBeam(props, [zeta1] * 6)
-
-
-STEEL = Strip("steel", 0.53, 0.018, 0.0005, 0.035, 200e9)
-ALUMINIUM = Strip("aluminium", 1.00, 0.015, 0.002, 0.080, 69e9)
-BRASS = Strip("brass", 0.73, 0.010, 0.002, 0.118, 100e9)
 STRIPS = (STEEL, ALUMINIUM, BRASS)
 
 

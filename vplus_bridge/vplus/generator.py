@@ -84,6 +84,21 @@ def segment_durations(t_s: FloatArray) -> list[float]:
     return [float(x) for x in np.diff(t_s)]
 
 
+def program_samples(t_s: FloatArray) -> NDArray[np.intp]:
+    """Indices of the trajectory samples the program moves through.
+
+    The trajectory ends at ``end_s``, usually a fraction of a cycle after the last whole cycle.
+    A final segment shorter than half the others would make the arm brake hard over a few
+    milliseconds, so it is merged with the one before (that sample is skipped).
+    """
+    idx = np.arange(len(t_s))
+    if len(t_s) >= 3:
+        d = np.diff(t_s)
+        if d[-1] < 0.5 * float(np.median(d[:-1])):
+            idx = np.delete(idx, len(t_s) - 2)
+    return idx
+
+
 def joint_program(
     name: str,
     header: ProgramHeader,
@@ -93,6 +108,8 @@ def joint_program(
 ) -> str:
     """Program moving through joint setpoints (controller convention, deg); CR LF line ends."""
     check_name(name)
+    keep = program_samples(t_s)
+    t_s, joints_deg = t_s[keep], joints_deg[keep]
     n = len(t_s) - 1
     lines = _header(name, header)
     lines += [
@@ -133,6 +150,8 @@ def cartesian_program(
 ) -> str:
     """Program moving by tool-frame offsets from ``HERE`` (assumes TOOL = the sensor frame)."""
     check_name(name)
+    keep = program_samples(t_s)
+    t_s, values = t_s[keep], values[keep]
     n = len(t_s) - 1
     lines = _header(name, header)
     lines += [

@@ -1,0 +1,1 @@
+"""The JR3 wrist force/torque sensor model."""
