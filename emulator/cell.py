@@ -70,7 +70,7 @@ class Cell:
     # ---- lifecycle
     def reset(self, scenario: Scenario) -> None:
         self.scenario = sc = scenario
-        self.time_s = 0.0
+        self._samples = 0  # the clock, in sensor samples (exact)
         self.beam: StripBeam = sc.strip.beam(sc.damping_ratio)
         self.beam.reset(0.0)
         self.b = np.asarray(sc.beam_axis, dtype=float)
@@ -94,6 +94,11 @@ class Cell:
         self._rigid = (np.zeros(3), np.zeros(3), np.zeros(3))  # a_s - g, omega, alpha (sensor frame)
         self.sensor.reset(self._load(np.zeros(1), np.zeros((1, self.beam.modes)))[0])
         self.controller.tick(0.0)
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time (s), a whole number of sensor samples."""
+        return self._samples / SENSOR_RATE_HZ
 
     def excite_deflection(self, tip_fraction_of_length: float) -> None:
         """Release the strip from the static shape of a tip load (fraction of L, toward +d)."""
@@ -182,7 +187,7 @@ class Cell:
         dt = 1.0 / SENSOR_RATE_HZ
         for _ in range(blocks):
             t0 = self.time_s
-            t1 = t0 + BLOCK * dt
+            t1 = (self._samples + BLOCK) / SENSOR_RATE_HZ
             ctl = self.controller
             while True:  # controller events inside the block, in time order
                 ev = min(self._next_cycle, ctl.next_event())
@@ -209,7 +214,7 @@ class Cell:
             u, th = self._clamp_offsets(q)
             h.clamp_u_m.append(np.array([u]))
             h.clamp_theta_rad.append(np.array([th]))
-            self.time_s = t1
+            self._samples += BLOCK
             ctl._now = t1
             if self.realtime:
                 ahead = (self.time_s - t_start) / self.realtime - (time.monotonic() - wall0)

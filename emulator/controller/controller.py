@@ -145,7 +145,7 @@ class Controller:
         frame = self.task.stack[-1] if self.task.stack else None
         return {
             "task_state": self.task.state,
-            "program": frame.program.name if frame else None,
+            "program": frame.program.name if frame else self.task.program_name,
             "line": self.task._line() if frame else None,
             "error": str(self.task.error) if self.task.error else None,
             "moving": self.trajectory.busy,

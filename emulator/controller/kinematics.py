@@ -64,11 +64,12 @@ def _pose_error(T: FloatArray, target: FloatArray) -> FloatArray:
 def inverse(target: FloatArray, seed_rad: ArrayLike, tol: float = 1e-10, iterations: int = 100) -> FloatArray:
     """Joints (rad) reaching ``target`` from ``seed_rad`` by damped least squares; raises if not."""
     q = np.asarray(seed_rad, dtype=float).copy()
-    lam = 1e-4
     for _ in range(iterations):
         err = _pose_error(forward(q), target)
-        if np.linalg.norm(err) < tol:
+        norm = float(np.linalg.norm(err))
+        if norm < tol:
             return q
+        lam = 1e-2 * norm**2 + 1e-14  # damping that vanishes at the solution: fast near singularities
         J = np.empty((6, 6))
         h = 1e-7
         for j in range(6):

@@ -77,7 +77,7 @@ class Frame:
     program: Program
     pc: int = 0
     autos: dict[str, Any] = field(default_factory=dict)
-    refs: dict[str, str] = field(default_factory=dict)  # array parameters passed by reference
+    refs: dict[str, tuple[dict[str, Any], str]] = field(default_factory=dict)  # by reference: (store, name)
 
 
 @dataclass
@@ -103,6 +103,7 @@ class Task:
         self.error: VPlusError | None = None
         self.motion = MotionState()
         self.timers: dict[int, float] = {}
+        self.program_name: str | None = None
 
     # ---- lifecycle
     def start(self, name: str, args: list[Any]) -> None:
@@ -110,19 +111,20 @@ class Task:
         if prog is None:
             raise VPlusError(f"Undefined program {name}")
         self.stack = [self._frame(prog, args, [])]
+        self.program_name = prog.name
         self.state, self.block, self.error = "running", None, None
         self.motion = MotionState()
 
-    def _frame(self, prog: Program, args: list[Any], refs: list[str | None]) -> Frame:
+    def _frame(self, prog: Program, args: list[Any], refs: list[tuple[dict[str, Any], str] | None]) -> Frame:
         if len(args) > len(prog.params):
             raise VPlusError("Too many arguments", prog.name, prog.first_line)
         f = Frame(prog)
         for i, p in enumerate(prog.params):
-            if i < len(args):
-                if refs and i < len(refs) and refs[i] is not None:
-                    f.refs[p] = refs[i]  # type: ignore[assignment]
-                else:
-                    f.autos[p] = args[i]
+            ref = refs[i] if i < len(refs) else None
+            if ref is not None:
+                f.refs[p] = ref
+            elif i < len(args):
+                f.autos[p] = args[i]
         store_local = self.locals.setdefault(prog.name, {})
         for scope, _typ, var, dims in prog.decls:
             target = f.autos if scope == "AUTO" else store_local if scope == "LOCAL" else self.globals
@@ -200,8 +202,6 @@ class Task:
         return v != 0.0
 
     def _lookup_store(self, frame: Frame, name: str) -> dict[str, Any]:
-        if name in frame.refs:
-            return self._resolve_ref(frame, name)
         if name in frame.autos:
             return frame.autos
         loc = self.locals.get(frame.program.name, {})
@@ -209,24 +209,17 @@ class Task:
             return loc
         return self.globals
 
-    def _resolve_ref(self, frame: Frame, name: str) -> dict[str, Any]:
-        target = frame.refs[name]
-        idx = self.stack.index(frame)
-        caller = self.stack[idx - 1]
-        store = self._lookup_store(caller, target)
-        return {name: store.setdefault(target, {})}
+    def _where(self, frame: Frame, name: str) -> tuple[dict[str, Any], str]:
+        """The store and key holding a name (parameters passed by reference resolve to the caller's)."""
+        if name in frame.refs:
+            return frame.refs[name]
+        return self._lookup_store(frame, name), name
 
     def _get(self, frame: Frame, name: str, idx: list[Any]) -> Any:
-        if name in frame.refs:
-            arr = self._resolve_ref(frame, name)[name]
-            key = tuple(int(self._num(frame, i)) for i in idx)
-            if key not in arr:
-                raise self.err(frame, f"Undefined value {name}[{', '.join(map(str, key))}]")
-            return arr[key]
-        store = self._lookup_store(frame, name)
-        if name not in store or store[name] is None:
+        store, key_name = self._where(frame, name)
+        if key_name not in store or store[key_name] is None:
             raise self.err(frame, f"Undefined value {name}")
-        val = store[name]
+        val = store[key_name]
         if idx:
             if not isinstance(val, dict):
                 raise self.err(frame, f"{name} is not an array")
@@ -244,20 +237,20 @@ class Task:
             raise self.err(frame, f"{name} is a precision point: assign a precision point")
         if not name.startswith("#") and isinstance(value, PPoint):
             raise self.err(frame, "A precision point needs a name starting with #")
-        store = self._resolve_ref(frame, name) if name in frame.refs else self._lookup_store(frame, name)
+        store, key_name = self._where(frame, name)
         if idx:
-            arr = store.get(name)
+            arr = store.get(key_name)
             if not isinstance(arr, dict):
                 arr = {}
-                store[name] = arr
+                store[key_name] = arr
             key = tuple(int(self._num(frame, i)) for i in idx)
             if any(k < 0 for k in key):
                 raise self.err(frame, "Negative array index")
             arr[key] = value
         else:
-            if isinstance(store.get(name), dict):
+            if isinstance(store.get(key_name), dict):
                 raise self.err(frame, f"{name} is an array: give an index")
-            store[name] = value
+            store[key_name] = value
 
     def _num(self, frame: Frame, e: Any) -> float:
         v = self.eval(frame, e)
@@ -534,12 +527,19 @@ class Task:
                 raise self.err(frame, f"Undefined program {name}")
             if len(self.stack) > 64:
                 raise self.err(frame, "Too many nested CALLs")
+            # V+ passes variables (and whole arrays, "a[]") by reference, expressions by value.
             values: list[Any] = []
-            refs: list[str | None] = []
+            refs: list[tuple[dict[str, Any], str] | None] = []
             for arg in args:
-                if arg[0] == "arrayref":
+                by_ref = arg[0] == "arrayref" or (
+                    arg[0] == "var" and not arg[2] and arg[1].upper() not in ("TRUE", "FALSE", "PI", "HERE")
+                )
+                if by_ref:
+                    store, ref_key = self._where(frame, arg[1])
+                    if arg[0] == "arrayref":
+                        store.setdefault(ref_key, {})
                     values.append(None)
-                    refs.append(arg[1])
+                    refs.append((store, ref_key))
                 else:
                     values.append(self.eval(frame, arg))
                     refs.append(None)

@@ -7,7 +7,9 @@ The clamp translates by ``u(t)`` along d (m) and rotates by ``theta(t)`` about a
 positive moves the tip toward +d). Absolute deflection: ``u + x theta + w(x, t)``.
 
 Discretisation: ``elements`` Hermite-cubic beam elements (consistent mass), clamped at node 0,
-reduced to the ``modes`` lowest mass-normalised modes with modal damping ``zeta``. Each mode is
+reduced to the ``modes`` lowest mass-normalised modes with modal damping ``zeta``. The base
+motion loads the free DOFs through their own mass and through the consistent-mass coupling to
+the clamp node: ``M_ff w'' + K w = -(M_ff r + M_fc e) a_base``. Each mode is
 advanced with its exact discrete-time transition; the base acceleration is held over a step
 (evaluated by the caller, ideally at the step's midpoint).
 """
@@ -64,8 +66,9 @@ def element_matrices(length_m: float, rho_a: float, ei: float) -> tuple[FloatArr
     return m, k
 
 
-def assemble(props: StripProperties, elements: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Global (M, K) with the clamp's two DOFs removed, and the node positions (m)."""
+def assemble(props: StripProperties, elements: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Global (M, K) with the clamp's two DOFs removed, the free-to-clamp mass coupling
+    ``M_fc`` (free DOFs x clamp DOFs w0, w0') and the node positions (m)."""
     h = props.free_length_m / elements
     n = 2 * (elements + 1)
     M = np.zeros((n, n))
@@ -76,7 +79,7 @@ def assemble(props: StripProperties, elements: int) -> tuple[FloatArray, FloatAr
         M[sl, sl] += me
         K[sl, sl] += ke
     x = np.linspace(0.0, props.free_length_m, elements + 1)
-    return M[2:, 2:], K[2:, 2:], x
+    return M[2:, 2:], K[2:, 2:], M[2:, :2], x
 
 
 class StripBeam:
@@ -94,7 +97,7 @@ class StripBeam:
         modes: int = 6,
     ) -> None:
         self.props = props
-        M, K, x = assemble(props, elements)
+        M, K, M_fc, x = assemble(props, elements)
         self.node_x = x
         lam, vec = eigh(K, M, subset_by_index=[0, modes - 1])
         self.omega_n = np.sqrt(lam)  # rad/s
@@ -107,8 +110,10 @@ class StripBeam:
         r_t = np.zeros(M.shape[0])
         r_t[0::2] = x[1:]
         r_t[1::2] = 1.0
-        self.part_u = vec.T @ M @ r_u  # modal participations (kg^0.5)
-        self.part_t = vec.T @ M @ r_t
+        # Modal participations of a clamp translation / rotation (kg^0.5). The clamp node moves
+        # with the base, and the consistent mass couples it to its neighbour: M_fc is part of it.
+        self.part_u = vec.T @ (M @ r_u + M_fc @ np.array([1.0, 0.0]))
+        self.part_t = vec.T @ (M @ r_t + M_fc @ np.array([0.0, 1.0]))
         self.tip_shape = vec[-2, :]
         self._M, self._K = M, K
         self._r_u, self._r_t = r_u, r_t

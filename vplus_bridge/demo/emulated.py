@@ -29,6 +29,7 @@ class EmulatedResult:
     planned: PlannedProgram
     start_amplitude: float  # fraction of L: tip envelope at the motion start
     residual: float  # fraction of L: max |tip| over two periods after the motion
+    mode1_residual: float  # fraction of L: the first mode's tip envelope at the end (what the skill targets)
     trajectory_rms_m: float  # executed clamp trajectory against the plan (translation) or rad
     skill_s: float  # from the end of the excitation to the end of the adjustment
     free_decay_s: float  # what the free decay would need for the same reduction
@@ -111,7 +112,12 @@ def run_emulated(
     rms = float(np.sqrt(np.mean((during[key] - expected) ** 2))) if during["t_s"].size else math.inf
     zeta, omega = float(beam.zeta[0]), float(beam.damped_omega[0])
     free = math.log(start_env / L / residual) / (zeta * omega) if residual > 0 else math.inf
-    return EmulatedResult(planned, start_env / L, residual, rms, motion["end_s"] - t_release, free, cell)
+    mode1 = (
+        _envelope(cell) * math.exp(2 * period * zeta * float(beam.omega_n[0])) / L
+    )  # back to the motion's end
+    return EmulatedResult(
+        planned, start_env / L, residual, mode1, rms, motion["end_s"] - t_release, free, cell
+    )
 
 
 def _envelope(cell: Cell) -> float:
