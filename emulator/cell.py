@@ -235,6 +235,15 @@ class Cell:
         th = math.atan2(float(vee @ axis_w), (np.trace(Rrel) - 1.0) / 2.0)
         return u, th
 
+    def mode_amplitudes_m(self) -> FloatArray:
+        """Present tip envelope of each bending mode (m): the ground truth per mode."""
+        b = self.beam
+        wd = b.damped_omega
+        decay = b.zeta * b.omega_n
+        return np.asarray(
+            np.abs(b.tip_shape) * np.hypot(b.eta, (b.eta_dot + decay * b.eta) / wd), dtype=float
+        )
+
     # ---- reading
     def _cat(self, items: list[Any]) -> Any:
         if not items:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import gc
+import json
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from pathlib import Path
 
 from fastapi import APIRouter, Depends, FastAPI
 
@@ -12,9 +14,22 @@ from vplus_bridge import __version__
 from vplus_bridge.api import errors
 from vplus_bridge.api.deps import require_token
 from vplus_bridge.api.limits import BodySizeLimit
-from vplus_bridge.api.routers import health, plans, streams
+from vplus_bridge.api.routers import cells, health, plans, streams
 from vplus_bridge.settings import Settings, get_settings
 from vplus_bridge.storage import PlanStore
+
+
+def load_cells_file(store: PlanStore, path: Path) -> None:
+    """Cells from the settings file: a JSON object ``{cell_id: CellConfig, ...}``."""
+    from datetime import UTC, datetime
+
+    from vplus_bridge.api.schemas import CellConfig
+
+    data = json.loads(Path(path).read_text())
+    for cell_id, config in data.items():
+        store.put_cell(
+            cell_id, CellConfig.model_validate(config).model_dump(mode="json"), datetime.now(UTC).isoformat()
+        )
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -36,10 +51,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.store = PlanStore(settings.database_path)
+    if settings.cells_file is not None:
+        load_cells_file(app.state.store, settings.cells_file)
     errors.install(app)
     app.include_router(health.router)
     v1 = APIRouter(dependencies=[Depends(require_token)])
     v1.include_router(plans.router)
+    v1.include_router(cells.router)
     app.include_router(v1)
     app.include_router(streams.router)  # authenticates in its handshake
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)

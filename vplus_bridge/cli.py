@@ -8,9 +8,9 @@ from collections.abc import Sequence
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from vplus_bridge.demo.report import run_in_process_demo
+    from vplus_bridge.demo.report import run_demo
 
-    return run_in_process_demo(args.out, seeds=args.seeds)
+    return run_demo(args.out, seeds=args.seeds)
 
 
 def is_loopback(host: str) -> bool:

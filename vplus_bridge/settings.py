@@ -29,6 +29,7 @@ class Settings(BaseSettings):
     max_angular_acceleration_rad_s2: float = Field(default=60.0, gt=0)
     stream_timeout_s: float = Field(default=30.0, gt=0, description="idle WebSocket stream timeout")
     stream_max_s: float = Field(default=30.0, gt=0, description="longest window a stream may collect")
+    cells_file: Path | None = Field(default=None, description="JSON {cell_id: cell config} loaded at start")
 
 
 @lru_cache(maxsize=1)

@@ -24,6 +24,11 @@ CREATE TABLE IF NOT EXISTS plans (
     program TEXT NOT NULL
 );
 CREATE INDEX IF NOT EXISTS plans_created ON plans(created_at);
+CREATE TABLE IF NOT EXISTS cells (
+    id TEXT PRIMARY KEY,
+    config TEXT NOT NULL,
+    updated_at TEXT NOT NULL
+);
 """
 
 
@@ -88,7 +93,7 @@ class PlanStore:
         row = self._one("SELECT program_name, program FROM plans WHERE id = ?", (plan_id,))
         return None if row is None else (str(row[0]), str(row[1]))
 
-    def list(self, limit: int, offset: int) -> tuple[int, list[dict[str, Any]]]:
+    def list_plans(self, limit: int, offset: int) -> tuple[int, list[dict[str, Any]]]:
         with self._lock:
             total = int(self._con.execute("SELECT COUNT(*) FROM plans").fetchone()[0])
             rows = self._con.execute(
@@ -96,3 +101,26 @@ class PlanStore:
                 (limit, offset),
             ).fetchall()
         return total, [{"id": r[0], "created_at": r[1], "program_name": r[2]} for r in rows]
+
+    def put_cell(self, cell_id: str, config: dict[str, Any], updated_at: str) -> bool:
+        """Create or replace a cell; True when it is new."""
+        with self._tx() as con:
+            existed = con.execute("SELECT 1 FROM cells WHERE id = ?", (cell_id,)).fetchone() is not None
+            con.execute(
+                "INSERT OR REPLACE INTO cells (id, config, updated_at) VALUES (?, ?, ?)",
+                (cell_id, json.dumps(config), updated_at),
+            )
+        return not existed
+
+    def get_cell(self, cell_id: str) -> dict[str, Any] | None:
+        row = self._one("SELECT config FROM cells WHERE id = ?", (cell_id,))
+        return None if row is None else dict(json.loads(row[0]))
+
+    def list_cells(self) -> list[dict[str, Any]]:
+        with self._lock:
+            rows = self._con.execute("SELECT id, config FROM cells ORDER BY id").fetchall()
+        return [{"id": r[0], **json.loads(r[1])} for r in rows]
+
+    def delete_cell(self, cell_id: str) -> bool:
+        with self._tx() as con:
+            return con.execute("DELETE FROM cells WHERE id = ?", (cell_id,)).rowcount > 0

@@ -293,7 +293,9 @@ def parse_programs(text: str) -> dict[str, Program]:
         name = m.group(1).lower()
         if len(name) > MAX_NAME:
             raise VPlusError(f"Name too long: {name}", name[:MAX_NAME], 1)
-        params = [p.strip().lower() for p in (m.group(2) or "").split(",") if p.strip()]
+        params = [
+            p.strip().lower().removesuffix("[]").strip() for p in (m.group(2) or "").split(",") if p.strip()
+        ]
         body: list[tuple[int, str]] = []
         j = i + 1
         while j < len(lines) and not lines[j].strip().upper().startswith(".END"):

@@ -193,7 +193,12 @@ def truth(
     with state.lock:
         cell = state.cell
         tr = cell.truth(t0, cell.time_s if t1 is None else t1)
-    return {k: v.tolist() for k, v in tr.items()}
+        modes = cell.mode_amplitudes_m()
+        freqs = cell.beam.omega_n / (2 * np.pi)
+    out: dict[str, Any] = {k: v.tolist() for k, v in tr.items()}
+    out["mode_amplitudes_m"] = modes.tolist()  # now, per bending mode
+    out["mode_frequencies_hz"] = freqs.tolist()
+    return out
 
 
 @router.post("/programs")

@@ -238,3 +238,41 @@ class PlanList(BaseModel):
     limit: int
     offset: int
     items: list[PlanSummary]
+
+
+class CellRobotIn(Strict):
+    flange_to_sensor: FlangeToSensor = Field(default_factory=FlangeToSensor)
+    cycle_s: float = Field(default=0.016, ge=0.001, le=0.1)
+
+
+class CellConfig(Strict):
+    """A robot cell the skill runs against (the joints are read from its controller)."""
+
+    controller_url: str = Field(
+        min_length=1, max_length=500, description="e.g. http://127.0.0.1:8100 (the emulator)"
+    )
+    controller_kind: Literal["emulator"] = "emulator"
+    workpiece: WorkpieceIn
+    model: Literal["cantilever", "rotational", "translational"] = "cantilever"
+    half_periods: int = Field(default=2, ge=1, le=16)
+    profile: Literal["smooth", "cosine"] = "smooth"
+    motion_kind: Literal["translation", "rotation"] | None = None
+    estimator: Literal["fit", "extrema"] = "fit"
+    geometry: GeometryIn = Field(default_factory=GeometryIn)
+    sensor_filter: SensorFilterIn = Field(default_factory=FilterNone)
+    robot: CellRobotIn = Field(default_factory=CellRobotIn)
+    program_name: str = Field(default="damp1", min_length=1, max_length=64)
+    settle_s: float = Field(
+        default=0.5, ge=0.0, le=10.0, description="wait after the last motion (seed: 0.5 s)"
+    )
+    max_window_s: float = Field(default=3.0, gt=0.1, le=30.0)
+    rate_hz: float = Field(default=1000.0, ge=50.0, le=8000.0)
+
+
+class DampOverrides(Strict):
+    """Optional per-run overrides of the cell's configuration."""
+
+    model: Literal["cantilever", "rotational", "translational"] | None = None
+    profile: Literal["smooth", "cosine"] | None = None
+    estimator: Literal["fit", "extrema"] | None = None
+    motion_kind: Literal["translation", "rotation"] | None = None

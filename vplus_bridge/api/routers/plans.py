@@ -37,7 +37,7 @@ def list_plans(
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
 ) -> dict[str, Any]:
-    total, items = store.list(limit, offset)
+    total, items = store.list_plans(limit, offset)
     return {"total": total, "limit": limit, "offset": offset, "items": items}
 
 

@@ -124,7 +124,9 @@ class WindowBuffer:
         return self._t[0], self._w[0]
 
 
-def readiness(req: PlanRequest, t: np.ndarray, w: np.ndarray) -> tuple[SignalEstimate | None, str, float]:
+def readiness(
+    req: PlanRequest, t: np.ndarray, w: np.ndarray, min_periods: float = FIT_READY_PERIODS
+) -> tuple[SignalEstimate | None, str, float]:
     """Is the estimate reliable yet? ``(estimate or None, status, trigger_time_s)``."""
     g = req.geometry
     geometry = Geometry.build(g.beam_axis, g.deflection_axis, g.clamp_point_m, g.signal)
@@ -141,7 +143,7 @@ def readiness(req: PlanRequest, t: np.ndarray, w: np.ndarray) -> tuple[SignalEst
         return None, err.reason, float("nan")
     rel = est.std["frequency_hz"] / est.frequency_hz
     periods = float(est.quality["window_periods"])
-    if periods >= FIT_READY_PERIODS and rel <= FIT_READY_REL_STD:
+    if periods >= min_periods and rel <= FIT_READY_REL_STD:
         return est, "fit reliable", float(t[-1])
     return None, f"fit: {periods:.2f} periods, frequency +-{100 * rel:.2f} %", float("nan")
 

@@ -1,12 +1,12 @@
 """Latency of the bridge over real HTTP on 127.0.0.1 (uvicorn, one worker).
 
-    python benchmarks/http_latency.py [--requests 300] [--clients 8] [--streams 30]
+    python -m benchmarks.speed [--requests 300] [--clients 8] [--streams 30]
 
 - POST /v1/plans with a 2 s window at 1 kHz (2000 samples, JSON): median and p99 latency;
 - throughput with 8 concurrent clients (each its own connection);
 - WS /v1/streams: latency from sending the triggering chunk to receiving the plan message
   (client side), and the server's own processing latency (``latency_ms``).
-Writes benchmarks/results/http_latency.json. Targets: POST p99 <= 10 ms; stream p99 <= 5 ms.
+Writes benchmarks/results/speed.json. Targets: POST p99 <= 10 ms; stream p99 <= 5 ms.
 """
 
 from __future__ import annotations
@@ -148,7 +148,7 @@ def main() -> None:
         proc.terminate()
         proc.wait(timeout=10)
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "http_latency.json").write_text(json.dumps(out, indent=2) + "\n")
+    (RESULTS / "speed.json").write_text(json.dumps(out, indent=2) + "\n")
     print(json.dumps(out, indent=2))
 
 
