@@ -136,6 +136,7 @@ def _run_case(
     start = max(abs(x) for x in before["tip_m"][-int(1000 * period) :]) / L
     residual = max(abs(x) for x in after["tip_m"]) / L
     program = c.get(bridge + res["vplus"]["url"]).text
+    full = c.get(emu + "/v1/truth", params={"t0": 0.1}).json()  # from the excitation on
     return {
         "strip": strip,
         "model": model,
@@ -147,8 +148,8 @@ def _run_case(
         "free_decay_s": math.log(start / residual) / (zeta * omega) if residual > 0 else math.inf,
         "plan_id": res["plan_id"],
         "program": program,
-        "tip_t_s": before["t_s"] + after["t_s"],
-        "tip_m": before["tip_m"] + after["tip_m"],
+        "tip_t_s": [t - 0.1 for t in full["t_s"]],
+        "tip_m": full["tip_m"],
     }
 
 
@@ -163,9 +164,8 @@ def _plots(out: Path, rows: list[dict[str, Any]], sweep: list[dict[str, Any]], f
     steel = next(
         r for r in rows if r["strip"] == "steel" and r["model"] == "cantilever" and r["profile"] == "smooth"
     )
-    t0 = free["t_call"]
     ax.plot(
-        [t - steel["tip_t_s"][0] + (0.5 + t0 - free["t_release"]) for t in steel["tip_t_s"]],
+        steel["tip_t_s"],
         [100 * x / 0.53 for x in steel["tip_m"]],
         lw=0.8,
         label="with the skill (cantilever + smooth)",
@@ -232,16 +232,8 @@ def run_demo(out_dir: str, seeds: int = 1) -> int:
         )
         c.post(emu + "/v1/clock/advance", json={"seconds": 12.0})
         truth = c.get(emu + "/v1/truth", params={"t0": 0.1}).json()
-        free = {
-            "t_s": [t - 0.1 for t in truth["t_s"][::5]],
-            "tip_m": truth["tip_m"][::5],
-            "t_call": 0.0,
-            "t_release": 0.0,
-        }
+        free = {"t_s": [t - 0.1 for t in truth["t_s"]], "tip_m": truth["tip_m"]}
     print(file=sys.stderr)
-    steel = next(r for r in rows if r["strip"] == "steel")
-    free["t_call"] = steel["tip_t_s"][0] - 0.5
-    free["t_release"] = free["t_call"]
     _plots(out, rows, sweep, free)
     print(
         f"{'strip':10} {'model + profile':26} {'initial %L':>10} {'residual %L':>11} {'skill s':>8} {'free decay s':>12}"
