@@ -57,7 +57,7 @@ _APP_DIR.mkdir(exist_ok=True)
 _CLIENT = TestClient(create_app(Settings(database_path=_APP_DIR / "fuzz.sqlite3")))
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(path=st.sampled_from(PATHS), value=json_any)
 def test_random_bad_bodies_never_500(path: tuple[str, ...], value: object) -> None:
     req = json.loads(json.dumps(GOOD))
@@ -70,7 +70,7 @@ def test_random_bad_bodies_never_500(path: tuple[str, ...], value: object) -> No
     assert r.status_code in (201, 413, 422), r.text
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(raw=st.binary(max_size=200) | st.text(max_size=200).map(str.encode))
 def test_garbage_bytes_never_500(raw: bytes) -> None:
     r = _CLIENT.post("/v1/plans", content=raw, headers={"content-type": "application/json"})
@@ -78,9 +78,9 @@ def test_garbage_bytes_never_500(raw: bytes) -> None:
 
 
 schema = schemathesis.openapi.from_asgi("/openapi.json", _CLIENT.app)
-schema.config.generation.update(max_examples=25)
 
 
 @schema.parametrize()
+@settings(derandomize=True, max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 def test_openapi_no_server_errors(case: schemathesis.Case) -> None:
     case.call_and_validate(checks=[not_a_server_error])

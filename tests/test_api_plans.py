@@ -268,3 +268,11 @@ def test_plans_survive_a_restart_and_concurrent_writes(tmp_path: Path) -> None:
 def test_failed_plan_stores_nothing(client: TestClient) -> None:
     client.post("/v1/plans", json=body(T[:300], W[:300]))
     assert client.get("/v1/plans").json()["total"] == 0
+
+
+def test_samples_without_times_are_a_422(client: TestClient) -> None:
+    """Found by schemathesis: samples with neither t_s nor t0_s/sample_rate_hz."""
+    r = client.post(
+        "/v1/plans", json={"workpiece": {"length_m": 1.0, "mass_kg": 1.0}, "wrench": {"samples": []}}
+    )
+    assert r.status_code == 422 and "need their times" in r.text

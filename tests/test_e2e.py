@@ -30,11 +30,32 @@ EMU_URL_ENV = "VPLUS_E2E_EMULATOR_URL"
 BRIDGE_URL_ENV = "VPLUS_E2E_BRIDGE_URL"
 
 
+TOKEN = os.environ.get("VPLUS_E2E_TOKEN", "")
+HEADERS = {"Authorization": f"Bearer {TOKEN}"} if TOKEN else {}
+
+
+def _wait_healthy(urls: list[str], seconds: float) -> None:
+    """Bounded wait for every service's /healthz (compose may not honour service_healthy)."""
+    deadline = time.monotonic() + seconds
+    for url in urls:
+        while True:
+            try:
+                if httpx.get(url + "/healthz", timeout=2).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"{url}/healthz did not answer within {seconds:g} s")
+            time.sleep(0.2)
+
+
 @pytest.fixture(scope="module")
 def services(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, str]]:
-    """Both services: the ones named by the environment (the compose lane), or local processes."""
+    """Both services: the ones named by the environment (the compose stack), or local processes."""
     if os.environ.get(EMU_URL_ENV) and os.environ.get(BRIDGE_URL_ENV):
-        yield os.environ[EMU_URL_ENV], os.environ[BRIDGE_URL_ENV]
+        emu, bridge = os.environ[EMU_URL_ENV], os.environ[BRIDGE_URL_ENV]
+        _wait_healthy([emu, bridge], float(os.environ.get("VPLUS_E2E_WAIT_S", "60")))
+        yield emu, bridge
         return
     tmp = tmp_path_factory.mktemp("e2e")
     env = {"VPLUS_BRIDGE_DATABASE_PATH": str(tmp / "bridge.sqlite3")}
@@ -62,7 +83,7 @@ def cell_config(emu: str, strip: str, model: str, profile: str) -> dict:
 def _skill(
     emu: str, bridge: str, strip: str, model: str, profile: str, seed: int = 0
 ) -> tuple[dict, dict, float]:
-    with httpx.Client(timeout=120) as c:
+    with httpx.Client(timeout=120, headers=HEADERS) as c:
         c.post(emu + "/v1/scenario", json={"strip": {"name": strip}, "seed": seed}).raise_for_status()
         c.post(emu + "/v1/clock/advance", json={"seconds": 0.1})
         c.post(emu + "/v1/excite", json={"kind": "deflection", "tip_fraction": 0.10}).raise_for_status()
@@ -112,7 +133,7 @@ def test_seed_models_through_the_cell(services: tuple[str, str], model: str) -> 
 
 def test_guard_refuses_to_move_from_the_wrong_pose(services: tuple[str, str]) -> None:
     emu, bridge = services
-    with httpx.Client(timeout=60) as c:
+    with httpx.Client(timeout=60, headers=HEADERS) as c:
         c.post(emu + "/v1/scenario", json={"strip": {"name": "steel"}}).raise_for_status()
         c.post(emu + "/v1/excite", json={"kind": "deflection", "tip_fraction": 0.05})
         c.post(emu + "/v1/clock/advance", json={"seconds": 1.5})
@@ -167,7 +188,10 @@ def test_losing_the_controller_mid_skill(tmp_path: Path) -> None:
             except httpx.HTTPError:
                 time.sleep(0.05)
         env = {"VPLUS_BRIDGE_DATABASE_PATH": str(tmp_path / "b.sqlite3")}
-        with running(["vplus_bridge.cli", "serve"], env, tmp_path) as bridge, httpx.Client(timeout=120) as c:
+        with (
+            running(["vplus_bridge.cli", "serve"], env, tmp_path) as bridge,
+            httpx.Client(timeout=120, headers=HEADERS) as c,
+        ):
             c.post(emu_url + "/v1/scenario", json={"strip": {"name": "aluminium"}}).raise_for_status()
             c.post(emu_url + "/v1/excite", json={"kind": "deflection", "tip_fraction": 0.1})
             config = cell_config(emu_url, "aluminium", "cantilever", "smooth")

@@ -12,7 +12,9 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 class Settings(BaseSettings):
     """Everything the bridge service reads from its environment (or a ``.env`` file)."""
 
-    model_config = SettingsConfigDict(env_prefix="VPLUS_BRIDGE_", env_file=".env", extra="ignore")
+    model_config = SettingsConfigDict(
+        env_prefix="VPLUS_BRIDGE_", env_file=".env", extra="ignore", env_ignore_empty=True
+    )
 
     api_token: SecretStr | None = Field(default=None, description="Bearer token required on /v1/* when set")
     allow_insecure_bind: bool = Field(default=False, description="allow a non-loopback bind without a token")

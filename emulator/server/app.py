@@ -20,7 +20,7 @@ from emulator.server.schemas import AdvanceIn, ExciteIn, MonitorIn, MonitorOut, 
 
 
 class EmulatorSettings(BaseSettings):
-    model_config = SettingsConfigDict(env_prefix="VPLUS_EMULATOR_", extra="ignore")
+    model_config = SettingsConfigDict(env_prefix="VPLUS_EMULATOR_", extra="ignore", env_ignore_empty=True)
     host: str = "127.0.0.1"
     port: int = 8100
     realtime: float | None = None  # default for /v1/clock/advance; None = as fast as possible

@@ -71,6 +71,8 @@ class WrenchIn(Strict):
                 raise ValueError(f"t_s has {len(self.t_s)} times for {len(self.samples)} samples")
         elif (self.t0_s is None) != (self.sample_rate_hz is None):
             raise ValueError("t0_s and sample_rate_hz go together")
+        elif self.samples is not None and self.t0_s is None:
+            raise ValueError("samples need their times: give t_s, or t0_s with sample_rate_hz")
         return self
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
@@ -89,9 +91,10 @@ class WrenchIn(Strict):
             raise ValueError("no samples")
         if self.t_s is not None:
             t = np.asarray(self.t_s, dtype=float)
-        else:
-            assert self.t0_s is not None and self.sample_rate_hz is not None
+        elif self.t0_s is not None and self.sample_rate_hz is not None:
             t = self.t0_s + np.arange(w.shape[0]) / self.sample_rate_hz
+        else:
+            raise ValueError("samples need their times: give t_s, or t0_s with sample_rate_hz")
         return t, w
 
 
@@ -249,7 +252,10 @@ class CellConfig(Strict):
     """A robot cell the skill runs against (the joints are read from its controller)."""
 
     controller_url: str = Field(
-        min_length=1, max_length=500, description="e.g. http://127.0.0.1:8100 (the emulator)"
+        min_length=8,
+        max_length=500,
+        pattern=r"^https?://[A-Za-z0-9._~\-\[\]:]+(/[A-Za-z0-9._~\-/]*)?$",
+        description="e.g. http://127.0.0.1:8100 (the emulator)",
     )
     controller_kind: Literal["emulator"] = "emulator"
     workpiece: WorkpieceIn

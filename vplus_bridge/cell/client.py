@@ -46,8 +46,11 @@ class EmulatorClient:
     def __init__(self, base_url: str, timeout_s: float = 30.0, realtime: float | None = None) -> None:
         self.base_url = base_url.rstrip("/")
         self.realtime = realtime
-        self._http = httpx.Client(base_url=self.base_url, timeout=timeout_s)
         self.phase = "connect"
+        try:
+            self._http = httpx.Client(base_url=self.base_url, timeout=timeout_s)
+        except (httpx.InvalidURL, ValueError) as err:
+            raise ControllerError(self.phase, f"invalid controller URL {base_url!r}: {err}") from err
 
     def __enter__(self) -> EmulatorClient:
         return self
@@ -63,7 +66,7 @@ class EmulatorClient:
     def _call(self, method: str, path: str, **kw: Any) -> httpx.Response:
         try:
             r = self._http.request(method, path, **kw)
-        except httpx.HTTPError as err:
+        except (httpx.HTTPError, httpx.InvalidURL, ValueError) as err:
             raise ControllerError(
                 self.phase, f"controller at {self.base_url} unreachable ({type(err).__name__}: {err})"
             ) from err
