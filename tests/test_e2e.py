@@ -21,9 +21,9 @@ import pytest
 from servers import free_port, running
 
 SMOOTH_MODE1 = 0.001  # of L
-SMOOTH_TOTAL = 0.002
+SMOOTH_TOTAL = 0.001  # of L: the bound, the whole tip
 COSINE_MODE1 = 0.003  # of L: the first mode, which the cosine damps
-COSINE_TOTAL = 0.005  # the cosine's acceleration steps ring the second mode (brass: up to ~0.4 %)
+COSINE_TOTAL = 0.003  # of L: the bound, the whole tip
 TRAJECTORY_RMS_M = 2e-4
 STRIPS = {"steel": (0.53, 0.035), "aluminium": (1.00, 0.080), "brass": (0.73, 0.118)}
 EMU_URL_ENV = "VPLUS_E2E_EMULATOR_URL"

@@ -11,7 +11,8 @@ from emulator.physics.workpieces import LIBRARY, Strip
 from vplus_bridge.core.models import build_model
 from vplus_bridge.demo.emulated import run_emulated
 
-SMOOTH_MODE1 = 0.001  # of L: the first mode, which the skill damps
+SMOOTH_MODE1 = 0.001  # of L: the first mode
+SMOOTH_TOTAL = 0.001  # of L: the whole tip (the second mode taken from filter 0 and cancelled)
 COSINE_RESIDUAL = 0.003  # of L: the whole tip
 MISMATCH_TOL = 0.25
 TRAJECTORY_RMS_M = 2e-4  # executed clamp trajectory against the plan (0.2 mm)
@@ -22,7 +23,7 @@ def test_cantilever_profiles(strip: Strip) -> None:
     smooth = run_emulated(strip, 0.10, "cantilever", "smooth", seed=1)
     assert smooth.start_amplitude > 0.085
     assert smooth.mode1_residual <= SMOOTH_MODE1, smooth.mode1_residual
-    assert smooth.residual <= 0.002  # the second mode from the release stays (filter 4 hides it)
+    assert smooth.residual <= SMOOTH_TOTAL, smooth.residual
     assert smooth.trajectory_rms_m <= TRAJECTORY_RMS_M
     cosine = run_emulated(strip, 0.10, "cantilever", "cosine", seed=1)
     assert cosine.residual <= COSINE_RESIDUAL, cosine.residual

@@ -31,8 +31,15 @@ class PlannedProgram:
     program_text: str  # CR LF line ends
 
 
+def wide_filter_of(req: PlanRequest) -> SensorFilter:
+    return _filter(req.sensor_filter_wide)
+
+
 def sensor_filter_of(req: PlanRequest) -> SensorFilter:
-    f = req.sensor_filter
+    return _filter(req.sensor_filter)
+
+
+def _filter(f: Any) -> SensorFilter:
     if f.kind == "delay":
         return SensorFilter("delay", delay_s=f.delay_s)
     if f.kind == "jr3":
@@ -64,7 +71,12 @@ def wrench_arrays(req: PlanRequest, settings: Settings) -> tuple[np.ndarray, np.
 
 
 def run_plan(
-    req: PlanRequest, t: np.ndarray, w: np.ndarray, settings: Settings, estimate: SignalEstimate | None = None
+    req: PlanRequest,
+    t: np.ndarray,
+    w: np.ndarray,
+    settings: Settings,
+    estimate: SignalEstimate | None = None,
+    wide: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Plan:
     g = req.geometry
     geometry = Geometry.build(g.beam_axis, g.deflection_axis, g.clamp_point_m, g.signal)
@@ -86,6 +98,7 @@ def run_plan(
         cycle_s=cycle,
         limits=limits_of(settings),
         signal_estimate=estimate,
+        wide=None if wide is None else (wide[0], wide[1], wide_filter_of(req)),
     )
 
 
@@ -113,11 +126,14 @@ def _estimate_out(p: Plan) -> dict[str, Any]:
         "phase_rad": q.phase_rad,
         "uncertainty": {k: float(v) for k, v in est.std.items() if math.isfinite(v)},
     }
-    if est.second_mode is not None:
+    second = p.second_mode or est.second_mode
+    if second is not None:
         out["second_mode"] = {
-            "frequency_hz": est.second_mode.omega_rad_s / (2 * math.pi),
-            "decay_per_s": est.second_mode.alpha_per_s,
-            "signal_amplitude": est.second_mode.amplitude,
+            "frequency_hz": second.omega_rad_s / (2 * math.pi),
+            "decay_per_s": second.alpha_per_s,
+            "signal_amplitude": second.amplitude,
+            "cancelled": p.second_mode is not None,
+            "source": p.second_mode_source or "window",
         }
     if p.sensed_workpiece is not None:
         out["sensed_workpiece"] = {
@@ -152,10 +168,20 @@ def make_plan(req: PlanRequest, settings: Settings) -> PlannedProgram:
 
 
 def plan_from_arrays(
-    req: PlanRequest, t: np.ndarray, w: np.ndarray, settings: Settings, estimate: SignalEstimate | None = None
+    req: PlanRequest,
+    t: np.ndarray,
+    w: np.ndarray,
+    settings: Settings,
+    estimate: SignalEstimate | None = None,
+    wide: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> PlannedProgram:
     check_name(req.program_name)
-    p = run_plan(req, t, w, settings, estimate)
+    if wide is None and req.wrench_wide is not None:
+        try:
+            wide = req.wrench_wide.arrays()
+        except ValueError as err:
+            raise DampingError("wrench_wide", str(err)) from err
+    p = run_plan(req, t, w, settings, estimate, wide)
     plan_id = uuid.uuid4().hex
     created = datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
     header = _header(plan_id, created, req, p)

@@ -159,6 +159,13 @@ class PlanRequest(Strict):
     earliest_start_s: float | None = Field(default=None, ge=-1e9, le=1e9)
     robot: RobotIn | None = None
     program_name: str = Field(default="damp1", min_length=1, max_length=64)
+    wrench_wide: WrenchIn | None = Field(
+        default=None,
+        description="optional: the same window through a wider filter (e.g. JR3 filter 0), for the second mode",
+    )
+    sensor_filter_wide: SensorFilterIn = Field(
+        default_factory=FilterNone, description="the filter of wrench_wide"
+    )
 
 
 class ValueUnit(BaseModel):
@@ -181,7 +188,7 @@ class EstimateOut(BaseModel):
     method: str | None = None
     phase_rad: float | None = None
     uncertainty: dict[str, float] | None = None
-    second_mode: dict[str, float] | None = None
+    second_mode: dict[str, Any] | None = None
     sensed_workpiece: dict[str, Any] | None = None
 
 

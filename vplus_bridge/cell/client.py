@@ -31,7 +31,9 @@ class ControllerError(RuntimeError):
 class ControllerClient(Protocol):
     def time_s(self) -> float: ...
     def wait(self, seconds: float) -> float: ...
-    def read_wrench(self, t0_s: float, t1_s: float, rate_hz: float) -> tuple[FloatArray, FloatArray]: ...
+    def read_wrench(
+        self, t0_s: float, t1_s: float, rate_hz: float, raw: bool = False
+    ) -> tuple[FloatArray, FloatArray]: ...
     def joints_deg(self) -> list[float]: ...
     def load_program(self, text: str) -> str: ...
     def execute(self, name: str, args: list[float]) -> str: ...
@@ -85,10 +87,12 @@ class EmulatorClient:
             body["realtime"] = self.realtime
         return float(self._call("POST", "/v1/clock/advance", json=body).json()["time_s"])
 
-    def read_wrench(self, t0_s: float, t1_s: float, rate_hz: float) -> tuple[FloatArray, FloatArray]:
-        r = self._call(
-            "GET", "/v1/wrench", params={"t0": t0_s, "t1": t1_s, "rate_hz": rate_hz, "format": "f64"}
-        )
+    def read_wrench(
+        self, t0_s: float, t1_s: float, rate_hz: float, raw: bool = False
+    ) -> tuple[FloatArray, FloatArray]:
+        """The configured filter stage, or with ``raw`` the unfiltered filter 0 (N, N m)."""
+        params = {"t0": t0_s, "t1": t1_s, "rate_hz": rate_hz, "format": "f64", "raw": raw}
+        r = self._call("GET", "/v1/wrench", params=params)
         rows = np.frombuffer(r.content, dtype="<f8").reshape(-1, 7)
         return rows[:, 0].copy(), rows[:, 1:].copy()
 

@@ -23,9 +23,10 @@ from vplus_bridge.settings import Settings
 
 #: How far the window grows per look (controller time) until the estimate is reliable.
 STREAM_STEP_S = 0.05
-#: The skill's fit waits for two periods (the streaming endpoint's default is one): the
-#: motion then lands within 0.1 % (smooth) / 0.3 % (cosine) of L, at ~0.3 s more skill time.
-SKILL_FIT_PERIODS = 2.0
+#: The skill's fit waits for 2.5 periods (the streaming endpoint's default is one): the
+#: adjustment then lands within 0.1 % (smooth) / 0.3 % (cosine) of L for the seed's strips,
+#: for ~0.5 s more skill time.
+SKILL_FIT_PERIODS = 2.5
 
 
 @dataclass
@@ -44,6 +45,7 @@ def run_skill(
     max_window_s: float = 3.0,
     rate_hz: float = 1000.0,
     observe_periods: float = 2.0,
+    use_wide: bool = True,
 ) -> SkillResult:
     """Run the skill right after a robot motion; raises ControllerError or DampingError."""
     phases: dict[str, float] = {}
@@ -84,8 +86,10 @@ def run_skill(
 
     phase("plan")
     req = req.model_copy(update={"earliest_start_s": now + settings.controller_latency_s})
+    # The JR3 gives every filter at once: filter 0 shows the second mode that filter 4 hides.
+    wide = client.read_wrench(t_window, now, rate_hz, raw=True) if use_wide else None
     w0 = time.perf_counter()
-    planned = plan_from_arrays(req, t, w, settings, est)
+    planned = plan_from_arrays(req, t, w, settings, est, wide)
     phases["plan_wall_s"] = wall_plan + time.perf_counter() - w0
     motion = planned.response["motion"]
 

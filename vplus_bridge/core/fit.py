@@ -41,10 +41,12 @@ MIN_DAMPING_RATIO = -0.02
 #: The grid search works on at most this many samples.
 GRID_SAMPLES = 150
 #: Samples the start-value fits work on before the final fit on every sample.
-COARSE_SAMPLES = 300
+COARSE_SAMPLES = 160
 #: The second component is looked for between 2.5 and this many times the first frequency
 #: (a uniform cantilever has 6.27; a held part or taper moves it, not past this).
 SECOND_MODE_MAX_RATIO = 12.0
+#: A second component must stand this many noise sigmas above the residual to be fitted.
+SECOND_MODE_SIGMAS = 6.0
 #: The final fit on every sample starts close to its optimum: a few iterations suffice.
 FINAL_ITERATIONS = 2
 #: Relative convergence tolerance of the Levenberg-Marquardt iterations.
@@ -53,18 +55,25 @@ GRID_POINTS_PER_DECADE = 20
 
 
 def _grid_search(
-    tau: FloatArray, y: FloatArray, omega_lo: float, omega_hi: float, with_offset: bool
+    tau: FloatArray, y: FloatArray, omega_lo: float, omega_hi: float, with_offset: bool, fine: bool = False
 ) -> tuple[float, float, FloatArray]:
     """Best undamped frequency on a log grid: ``(omega, rss, linear coefficients)``.
 
     Variable projection: for each trial frequency the linear coefficients (offset, cos, sin)
-    are solved exactly from their 3x3 normal equations.
+    are solved exactly from their 3x3 normal equations. ``fine``: steps of a quarter cycle over
+    the window at the top frequency (a fast mode completes many cycles: a coarse grid would
+    dephase it and miss it).
     """
     step = max(1, tau.size // GRID_SAMPLES)
     tg, yg = tau[::step], y[::step]
-    points = int(
-        np.clip(GRID_POINTS_PER_DECADE * math.log10(omega_hi / omega_lo), 8, 4 * GRID_POINTS_PER_DECADE)
-    )
+    if fine:
+        span = float(tau[-1] - tau[0]) or 1.0
+        ratio = 1.0 + math.pi / (2.0 * span * omega_hi)
+        points = int(np.clip(math.log(omega_hi / omega_lo) / math.log(ratio), 8, 400))
+    else:
+        points = int(
+            np.clip(GRID_POINTS_PER_DECADE * math.log10(omega_hi / omega_lo), 8, 4 * GRID_POINTS_PER_DECADE)
+        )
     omegas = np.geomspace(omega_lo, omega_hi, points)
     ph = omegas[:, None] * tg[None, :]
     C, S = np.cos(ph), np.sin(ph)
@@ -193,9 +202,16 @@ def estimate_fit(t_s: ArrayLike, y_in: ArrayLike, field: str = "wrench") -> Sign
     rss1 = float(resid_c @ resid_c)
     om2_lo, om2_hi = 2.5 * abs(p[4]), min(omega_hi_c, SECOND_MODE_MAX_RATIO * abs(p[4]))
     if om2_hi > om2_lo * 1.05:
-        om2, rss_after, lin2 = _grid_search(tau_c, -resid_c, om2_lo, om2_hi, False)
+        om2, rss_after, lin2 = _grid_search(tau_c, -resid_c, om2_lo, om2_hi, False, fine=True)
         amp2 = float(np.hypot(lin2[0], lin2[1]))
-        if rss_after < 0.8 * rss1 and amp2 > 0.02 * float(np.hypot(p[1], p[2])):
+        # significant against the residual noise (6 sigma of a sinusoid's amplitude estimate)
+        # and not negligible against the first mode
+        noise_amp = math.sqrt(rss1 / tau_c.size) * math.sqrt(2.0 / tau_c.size)
+        if (
+            amp2 > SECOND_MODE_SIGMAS * noise_amp
+            and amp2 > 0.02 * float(np.hypot(p[1], p[2]))
+            and rss_after < rss1
+        ):
             p0b = np.concatenate([p, [lin2[0], lin2[1], 0.0, om2]])
             pb, residb, nfevb, _ = _refine(p0b, tau_c, y_c, 2)
             nfev += nfevb

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vplus_bridge.core.errors import DampingError
-from vplus_bridge.core.estimate import SignalEstimate
+from vplus_bridge.core.estimate import SecondMode, SignalEstimate
 from vplus_bridge.core.extrema import estimate_extrema
 from vplus_bridge.core.filters import SensorFilter
 from vplus_bridge.core.fit import estimate_fit
@@ -104,6 +104,8 @@ class Plan:
     sensed_workpiece: SensedWorkpiece | None
     workpiece: Workpiece
     warnings: list[str] = field(default_factory=list)
+    second_mode: SecondMode | None = None  # the second mode the profile was designed for (signal units)
+    second_mode_source: str = ""  # "window", "wide window" or ""
 
     def displacement(self, t_s: ArrayLike) -> FloatArray:
         """Exact evaluator of the motion (m or rad relative to rest)."""
@@ -126,6 +128,24 @@ def oscillation_phase(osc: DampedSinusoid, t_s: float) -> float:
     c_dot = osc.s * osc.phasor
     tau = t_s - osc.reference_time_s
     return float((osc.omega_rad_s * tau + np.angle(c_dot) - 0.5 * math.pi) % (2.0 * math.pi))
+
+
+def _second_mode_from_wide(
+    wide: tuple[ArrayLike, ArrayLike, SensorFilter], geometry: Geometry, d: FloatArray, warnings: list[str]
+) -> tuple[SecondMode | None, SensorFilter]:
+    t_w, w_w, flt = wide
+    ww = check_wrench(w_w, "wrench_wide.samples")
+    tw = np.asarray(t_w, dtype=float)
+    if tw.shape != (ww.shape[0],):
+        raise DampingError("wrench_wide.t_s", f"need one time per sample ({ww.shape[0]}), got {tw.shape}")
+    try:
+        est = estimate_fit(tw, scalar_signal(ww, geometry, d), field="wrench_wide")
+    except DampingError as err:
+        warnings.append(f"wrench_wide: no second mode from the wide window ({err.reason})")
+        return None, flt
+    if est.second_mode is None:
+        warnings.append("wrench_wide: the wide window shows no second mode")
+    return est.second_mode, flt
 
 
 def signal_to_coordinate(signal: DampedSinusoid, model: ModalModel, which: str) -> DampedSinusoid:
@@ -184,11 +204,16 @@ def plan(
     cycle_s: float = 0.016,
     limits: MotionLimits | None = None,
     signal_estimate: SignalEstimate | None = None,
+    wide: tuple[ArrayLike, ArrayLike, SensorFilter] | None = None,
 ) -> Plan:
     """Estimate the oscillation in a wrench window and plan one adjustment motion.
 
     ``signal_estimate`` is an estimate of this very window's scalar signal made already (the
     streaming endpoint's readiness check), used instead of estimating again.
+
+    ``wide`` = (times, samples, filter): the same window through a wider sensor filter (a JR3
+    gives every filter stage at once; filter 0 is unfiltered). The smooth cantilever profile
+    then takes the second bending mode from it, which a narrow filter (stage 4: 7.8 Hz) hides.
     """
     warnings: list[str] = []
     limits = limits or MotionLimits()
@@ -251,9 +276,11 @@ def plan(
     mdl = build_model(model, length, mass, workpiece.grip_length_m)
     q = signal_to_coordinate(corrected, mdl, geometry.signal)
     q2 = None
-    second = est.second_mode
+    second, second_filter = est.second_mode, sensor_filter
+    if wide is not None and model == "cantilever" and profile == "smooth":
+        second, second_filter = _second_mode_from_wide(wide, geometry, d, warnings)
     if model == "cantilever" and profile == "smooth" and second is not None:
-        gain2 = sensor_filter.response(second.oscillation.s)
+        gain2 = second_filter.response(second.oscillation.s)
         if second.relative_std < MODE2_MAX_RELATIVE_STD and abs(gain2) > MODE2_MIN_FILTER_GAIN:
             mode2 = cantilever_second_mode(length, mass, workpiece.grip_length_m)
             q2_osc = signal_to_coordinate(second.oscillation.scaled(1.0 / gain2), mode2, geometry.signal)
@@ -317,6 +344,8 @@ def plan(
         sensed_workpiece=sensed,
         workpiece=Workpiece(length, mass, workpiece.grip_length_m, workpiece.calibrated),
         warnings=warnings,
+        second_mode=second if q2 is not None else None,
+        second_mode_source=("wide window" if wide is not None else "window") if q2 is not None else "",
     )
 
 

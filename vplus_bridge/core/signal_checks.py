@@ -98,11 +98,11 @@ def check_no_slower_component(
     """Refuse when the residual of an estimate holds a trend (a slower oscillation)."""
     span = float(tau[-1] - tau[0]) or 1.0
     x = 2.0 * (tau - tau[0]) / span - 1.0
-    basis = np.vstack([np.ones_like(x), x, 1.5 * x * x - 0.5]).T
-    coef, *_ = np.linalg.lstsq(basis, resid, rcond=None)
-    trend = basis[:, 1:] @ coef[1:]
+    basis = np.vstack([np.ones_like(x), x, 1.5 * x * x - 0.5])  # (3, n)
+    coef = np.linalg.solve(basis @ basis.T, basis @ resid)  # normal equations: 3 x 3
+    trend = coef[1:] @ basis[1:]
     peak = float(np.max(np.abs(trend)))
-    noise = float(np.std(resid - basis @ coef))
+    noise = float(np.std(resid - coef @ basis))
     if peak > SLOW_TREND_FRACTION * amplitude and peak > 5.0 * noise / np.sqrt(max(tau.size / 3.0, 1.0)):
         raise DampingError(
             field,

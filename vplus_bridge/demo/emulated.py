@@ -74,6 +74,7 @@ def run_emulated(
     estimator: str = "fit",
     scenario: Scenario | None = None,
     settings: Settings | None = None,
+    use_wide: bool = True,
 ) -> EmulatedResult:
     sc = replace(scenario or Scenario(), strip=strip, seed=seed)
     settings = settings or Settings(database_path=Path(":memory:"))
@@ -86,7 +87,8 @@ def run_emulated(
     body = request_for(sc, model, profile, estimator)
     body["earliest_start_s"] = cell.time_s + settings.controller_latency_s
     req = PlanRequest.model_validate(body)
-    planned = plan_from_arrays(req, t, w, settings)
+    t_raw, w_raw, _ = cell.wrench(t_release + SETTLE_S, cell.time_s, 1000.0, raw=True)
+    planned = plan_from_arrays(req, t, w, settings, wide=(t_raw, w_raw) if use_wide else None)
     motion = planned.response["motion"]
     cell.advance(NETWORK_S)
     reply = cell.controller.load(planned.program_text)
