@@ -93,6 +93,22 @@ def main() -> None:
             }
             print(f"{key:16s} median {results[key]['median_ms']:.3f} ms  p99 {results[key]['p99_ms']:.3f} ms")
     out["results"] = results
+    # The machine's own jitter: a fixed numpy workload of ~0.3 ms timed the same way.
+    a = np.random.default_rng(0).random((300, 300))
+    base = []
+    for _ in range(2000):
+        t0 = time.perf_counter()
+        for _ in range(8):
+            a @ a[:, :10]
+        base.append(time.perf_counter() - t0)
+    b = np.array(base) * 1e3
+    out["jitter_baseline"] = {
+        "workload": "8 x (300x300 @ 300x10) matmul",
+        "median_ms": float(np.median(b)),
+        "p99_ms": float(np.percentile(b, 99)),
+        "p99_over_median": float(np.percentile(b, 99) / np.median(b)),
+    }
+    print(f"jitter baseline: median {np.median(b):.3f} ms  p99 {np.percentile(b, 99):.3f} ms")
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "planning_latency.json").write_text(json.dumps(out, indent=2) + "\n")
     print(f"wrote {RESULTS / 'planning_latency.json'}")
