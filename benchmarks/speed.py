@@ -13,9 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import socket
-import subprocess
 import sys
 import tempfile
 import threading
@@ -27,14 +24,9 @@ import numpy as np
 from websockets.sync.client import connect
 
 from benchmarks.planning_latency import steel_window
+from vplus_bridge.demo.services import running
 
 RESULTS = Path(__file__).parent / "results"
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _body(t: np.ndarray, w: np.ndarray) -> dict:
@@ -65,25 +57,14 @@ def main() -> None:
     args = ap.parse_args()
     t, w = steel_window()
     payload = json.dumps(_body(t, w)).encode()
-    port = _free_port()
     tmp = tempfile.mkdtemp(prefix="vplus-bench-")
-    env = {**os.environ, "VPLUS_BRIDGE_DATABASE_PATH": str(Path(tmp) / "bench.sqlite3")}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "vplus_bridge.cli", "serve", "--port", str(port), "--log-level", "warning"],
-        env=env,
-    )
-    url = f"http://127.0.0.1:{port}"
+    env = {"VPLUS_BRIDGE_DATABASE_PATH": str(Path(tmp) / "bench.sqlite3")}
     out: dict[str, object] = {
         "window": "2 s at 1 kHz (2000 x 6 samples, JSON)",
         "server": "uvicorn, 1 worker",
     }
-    try:
-        for _ in range(300):
-            try:
-                if httpx.get(url + "/healthz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.1)
+    with running("vplus_bridge.cli", env, Path(tmp)) as url:
+        port = int(url.rsplit(":", 1)[1])
         headers = {"content-type": "application/json"}
         with httpx.Client(base_url=url, timeout=30) as c:
             for _ in range(20):
@@ -144,9 +125,6 @@ def main() -> None:
             print(f"\rstream {k + 1}/{args.streams}", end="", file=sys.stderr)
         print(file=sys.stderr)
         out["stream"] = {"chunk_samples": 20, "client": _stats(client_ms), "server": _stats(server_ms)}
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "speed.json").write_text(json.dumps(out, indent=2) + "\n")
     print(json.dumps(out, indent=2))

@@ -18,7 +18,9 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from servers import free_port, running
+from servers import free_port, running, wait_healthy
+
+from vplus_bridge.demo.services import cell_config as _cell_config
 
 SMOOTH_MODE1 = 0.001  # of L
 SMOOTH_TOTAL = 0.001  # of L: the issue's bound, the whole tip
@@ -34,27 +36,13 @@ TOKEN = os.environ.get("VPLUS_E2E_TOKEN", "")
 HEADERS = {"Authorization": f"Bearer {TOKEN}"} if TOKEN else {}
 
 
-def _wait_healthy(urls: list[str], seconds: float) -> None:
-    """Bounded wait for every service's /healthz (compose may not honour service_healthy)."""
-    deadline = time.monotonic() + seconds
-    for url in urls:
-        while True:
-            try:
-                if httpx.get(url + "/healthz", timeout=2).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"{url}/healthz did not answer within {seconds:g} s")
-            time.sleep(0.2)
-
-
 @pytest.fixture(scope="module")
 def services(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, str]]:
     """Both services: the ones named by the environment (the compose stack), or local processes."""
     if os.environ.get(EMU_URL_ENV) and os.environ.get(BRIDGE_URL_ENV):
         emu, bridge = os.environ[EMU_URL_ENV], os.environ[BRIDGE_URL_ENV]
-        _wait_healthy([emu, bridge], float(os.environ.get("VPLUS_E2E_WAIT_S", "60")))
+        for url in (emu, bridge):
+            wait_healthy(url, float(os.environ.get("VPLUS_E2E_WAIT_S", "60")))
         yield emu, bridge
         return
     tmp = tmp_path_factory.mktemp("e2e")
@@ -67,17 +55,7 @@ def services(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, st
 
 
 def cell_config(emu: str, strip: str, model: str, profile: str) -> dict:
-    L, m = STRIPS[strip]
-    return {
-        "controller_url": emu,
-        "workpiece": {"length_m": L, "mass_kg": m, "grip_length_m": 0.03},
-        "model": model,
-        "profile": profile,
-        "geometry": {"beam_axis": [0, 0, 1], "deflection_axis": [0, 1, 0], "clamp_point_m": [0, 0, 0.06]},
-        "sensor_filter": {"kind": "jr3", "stage": 4},
-        "robot": {"flange_to_sensor": {"xyz_m": [0, 0, 0.04], "rpy_deg": [0, 0, 0]}},
-        "settle_s": 0.5,
-    }
+    return _cell_config(emu, *STRIPS[strip], model, profile)
 
 
 def _skill(
@@ -181,12 +159,7 @@ def test_losing_the_controller_mid_skill(tmp_path: Path) -> None:
     )
     emu_url = f"http://127.0.0.1:{port}"
     try:
-        for _ in range(300):
-            try:
-                if httpx.get(emu_url + "/healthz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                time.sleep(0.05)
+        wait_healthy(emu_url, 60.0, emu)
         env = {"VPLUS_BRIDGE_DATABASE_PATH": str(tmp_path / "b.sqlite3")}
         with (
             running(["vplus_bridge.cli", "serve"], env, tmp_path) as bridge,

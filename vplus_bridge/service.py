@@ -19,6 +19,7 @@ from vplus_bridge.core.planner import MotionLimits, Plan, Workpiece, plan
 from vplus_bridge.robot.setpoints import JointSetpoints, joint_setpoints
 from vplus_bridge.robot.transforms import from_rpy
 from vplus_bridge.settings import Settings
+from vplus_bridge.storage import PlanStore
 from vplus_bridge.vplus.generator import ProgramHeader, cartesian_program, joint_program
 from vplus_bridge.vplus.names import check_name
 
@@ -250,3 +251,14 @@ def plan_from_arrays(
         "warnings": list(p.warnings),
     }
     return PlannedProgram(plan_id, created, response, text)
+
+
+def store_plan(store: PlanStore, planned: PlannedProgram, request: PlanRequest | dict[str, Any]) -> None:
+    """Store a plan with the request it came from (without its samples), in one transaction."""
+    record = (
+        request
+        if isinstance(request, dict)
+        else request.model_dump(mode="json", exclude={"wrench", "wrench_wide"})
+    )
+    name = str(record.get("program_name", planned.response["vplus"]["program_name"]))
+    store.put(planned.plan_id, planned.created_at, name, record, planned.response, planned.program_text)

@@ -10,6 +10,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+ModelName = Literal["cantilever", "rotational", "translational"]
+ProfileName = Literal["smooth", "cosine"]
+MotionKind = Literal["translation", "rotation"]
+EstimatorName = Literal["fit", "extrema"]
 
 
 class Strict(BaseModel):
@@ -148,11 +152,11 @@ class RobotIn(Strict):
 
 class PlanRequest(Strict):
     workpiece: WorkpieceIn
-    model: Literal["cantilever", "rotational", "translational"] = "cantilever"
+    model: ModelName = "cantilever"
     half_periods: int = Field(default=2, ge=1, le=16)
-    profile: Literal["smooth", "cosine"] = "smooth"
-    motion_kind: Literal["translation", "rotation"] | None = None
-    estimator: Literal["fit", "extrema"] = "fit"
+    profile: ProfileName = "smooth"
+    motion_kind: MotionKind | None = None
+    estimator: EstimatorName = "fit"
     wrench: WrenchIn
     geometry: GeometryIn = Field(default_factory=GeometryIn)
     sensor_filter: SensorFilterIn = Field(default_factory=FilterNone)
@@ -200,7 +204,7 @@ class TrajectoryOut(BaseModel):
 class MotionOut(BaseModel):
     model: str
     profile: str
-    kind: Literal["translation", "rotation"]
+    kind: MotionKind
     axis: list[float]
     amplitude: float
     phase_rad: float
@@ -266,11 +270,11 @@ class CellConfig(Strict):
     )
     controller_kind: Literal["emulator"] = "emulator"
     workpiece: WorkpieceIn
-    model: Literal["cantilever", "rotational", "translational"] = "cantilever"
+    model: ModelName = "cantilever"
     half_periods: int = Field(default=2, ge=1, le=16)
-    profile: Literal["smooth", "cosine"] = "smooth"
-    motion_kind: Literal["translation", "rotation"] | None = None
-    estimator: Literal["fit", "extrema"] = "fit"
+    profile: ProfileName = "smooth"
+    motion_kind: MotionKind | None = None
+    estimator: EstimatorName = "fit"
     geometry: GeometryIn = Field(default_factory=GeometryIn)
     sensor_filter: SensorFilterIn = Field(default_factory=FilterNone)
     robot: CellRobotIn = Field(default_factory=CellRobotIn)
@@ -285,7 +289,7 @@ class CellConfig(Strict):
 class DampOverrides(Strict):
     """Optional per-run overrides of the cell's configuration."""
 
-    model: Literal["cantilever", "rotational", "translational"] | None = None
-    profile: Literal["smooth", "cosine"] | None = None
-    estimator: Literal["fit", "extrema"] | None = None
-    motion_kind: Literal["translation", "rotation"] | None = None
+    model: ModelName | None = None
+    profile: ProfileName | None = None
+    estimator: EstimatorName | None = None
+    motion_kind: MotionKind | None = None

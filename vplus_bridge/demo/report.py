@@ -11,18 +11,15 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import socket
-import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import httpx
+
+from vplus_bridge.demo.services import cell_config, running
 
 STRIPS = {"steel": (0.53, 0.035), "aluminium": (1.00, 0.080), "brass": (0.73, 0.118)}
 CASES = (
@@ -37,65 +34,9 @@ SWEEP_CASES = (("cantilever", "smooth"), ("translational", "cosine"))
 REST = [0.0, 19.3117, -5.4094, 0.0, 76.0977, 0.0]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-@contextmanager
-def _service(module: str, env: dict[str, str], cwd: Path) -> Iterator[str]:
-    port = _free_port()
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            module,
-            "serve",
-            "--host",
-            "127.0.0.1",
-            "--port",
-            str(port),
-            "--log-level",
-            "warning",
-        ],
-        env={**os.environ, **env},
-        cwd=cwd,
-    )
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            if proc.poll() is not None:
-                raise RuntimeError(f"{module} exited with {proc.returncode}")
-            try:
-                if httpx.get(url + "/healthz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"{module} did not start")
-            time.sleep(0.05)
-        yield url
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-
-
 def _cell(emu: str, strip: str, model: str, profile: str) -> dict[str, Any]:
     L, m = STRIPS[strip]
-    return {
-        "controller_url": emu,
-        "workpiece": {"length_m": L, "mass_kg": m, "grip_length_m": 0.03},
-        "model": model,
-        "profile": profile,
-        "geometry": {"beam_axis": [0, 0, 1], "deflection_axis": [0, 1, 0], "clamp_point_m": [0, 0, 0.06]},
-        "sensor_filter": {"kind": "jr3", "stage": 4},
-        "robot": {"flange_to_sensor": {"xyz_m": [0, 0, 0.04], "rpy_deg": [0, 0, 0]}},
-    }
+    return cell_config(emu, L, m, model, profile)
 
 
 def _run_case(
@@ -205,8 +146,8 @@ def run_demo(out_dir: str, seeds: int = 1) -> int:
     rows: list[dict[str, Any]] = []
     sweep: list[dict[str, Any]] = []
     with (
-        _service("emulator.cli", {}, tmp) as emu,
-        _service("vplus_bridge.cli", env, tmp) as bridge,
+        running("emulator.cli", {}, tmp) as emu,
+        running("vplus_bridge.cli", env, tmp) as bridge,
         httpx.Client(timeout=300) as c,
     ):
         print(f"emulator {emu}, bridge {bridge}", file=sys.stderr)

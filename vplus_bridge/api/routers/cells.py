@@ -13,6 +13,7 @@ from vplus_bridge.api.schemas import CellConfig, DampOverrides
 from vplus_bridge.cell.client import ControllerError, EmulatorClient
 from vplus_bridge.cell.skill import run_skill
 from vplus_bridge.core.errors import DampingError
+from vplus_bridge.service import store_plan
 from vplus_bridge.settings import Settings
 from vplus_bridge.storage import PlanStore
 from vplus_bridge.vplus.names import check_name
@@ -60,14 +61,7 @@ def _damp(
     with EmulatorClient(config.controller_url) as client:
         result = run_skill(client, template, settings, config.settle_s, config.max_window_s, config.rate_hz)
     planned = result.planned
-    store.put(
-        planned.plan_id,
-        planned.created_at,
-        config.program_name,
-        {"cell": cell_id, **template},
-        planned.response,
-        planned.program_text,
-    )
+    store_plan(store, planned, {"cell": cell_id, **template})
     return {
         "cell_id": cell_id,
         "plan_id": planned.plan_id,

@@ -10,7 +10,7 @@ from fastapi.responses import Response
 
 from vplus_bridge.api.deps import SettingsDep, StoreDep
 from vplus_bridge.api.schemas import PlanList, PlanRequest, PlanResponse
-from vplus_bridge.service import make_plan
+from vplus_bridge.service import make_plan, store_plan
 
 router = APIRouter(prefix="/v1/plans", tags=["plans"])
 
@@ -19,15 +19,7 @@ router = APIRouter(prefix="/v1/plans", tags=["plans"])
 async def create_plan(req: PlanRequest, settings: SettingsDep, store: StoreDep) -> dict[str, Any]:
     """Estimate the oscillation in the wrench window and plan one adjustment motion."""
     planned = await run_in_threadpool(make_plan, req, settings)
-    await run_in_threadpool(
-        store.put,
-        planned.plan_id,
-        planned.created_at,
-        req.program_name,
-        req.model_dump(mode="json", exclude={"wrench"}),
-        planned.response,
-        planned.program_text,
-    )
+    await run_in_threadpool(store_plan, store, planned, req)
     return planned.response
 
 

@@ -35,7 +35,7 @@ from vplus_bridge.core.estimate import SignalEstimate
 from vplus_bridge.core.extrema import estimate_extrema
 from vplus_bridge.core.fit import estimate_fit
 from vplus_bridge.core.geometry import Geometry, estimate_deflection_axis, scalar_signal
-from vplus_bridge.service import plan_from_arrays
+from vplus_bridge.service import plan_from_arrays, store_plan
 from vplus_bridge.settings import Settings
 from vplus_bridge.storage import PlanStore
 from vplus_bridge.vplus.names import check_name
@@ -219,15 +219,7 @@ async def stream(ws: WebSocket) -> None:
             except DampingError as err:
                 await _send_error(ws, err.field, err.reason, 1003)
                 return
-            await run_in_threadpool(
-                store.put,
-                planned.plan_id,
-                planned.created_at,
-                req.program_name,
-                req.model_dump(mode="json", exclude={"wrench"}),
-                planned.response,
-                planned.program_text,
-            )
+            await run_in_threadpool(store_plan, store, planned, req)
             body: dict[str, Any] = {"type": "plan", **planned.response}
             body["trigger_time_s"] = trigger
             body["latency_ms"] = (time.perf_counter() - received) * 1e3
