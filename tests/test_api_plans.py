@@ -276,3 +276,27 @@ def test_samples_without_times_are_a_422(client: TestClient) -> None:
         "/v1/plans", json={"workpiece": {"length_m": 1.0, "mass_kg": 1.0}, "wrench": {"samples": []}}
     )
     assert r.status_code == 422 and "need their times" in r.text
+
+
+def test_cells_from_the_settings_file(tmp_path: Path) -> None:
+    cells = {
+        "line-3": {
+            "controller_url": "http://127.0.0.1:8100",
+            "workpiece": {"length_m": 0.53, "mass_kg": 0.035},
+            "sensor_filter": {"kind": "jr3", "stage": 4},
+        }
+    }
+    path = tmp_path / "cells.json"
+    path.write_text(json.dumps(cells))
+    s = Settings(database_path=tmp_path / "p.sqlite3", cells_file=path)
+    with TestClient(create_app(s)) as c:
+        got = c.get("/v1/cells/line-3").json()
+        assert (
+            got["id"] == "line-3"
+            and got["settle_s"] == 0.5
+            and got["sensor_filter"] == {"kind": "jr3", "stage": 4}
+        )
+        assert [x["id"] for x in c.get("/v1/cells").json()] == ["line-3"]
+        assert c.post("/v1/cells/nope/damp").status_code == 404
+        assert c.delete("/v1/cells/line-3").status_code == 204
+        assert c.get("/v1/cells/line-3").status_code == 404

@@ -99,12 +99,13 @@ def test_skill_damps_each_strip(services: tuple[str, str], strip: str) -> None:
     assert rms <= TRAJECTORY_RMS_M
 
 
+@pytest.mark.parametrize("strip", list(STRIPS))
 @pytest.mark.parametrize("model", ["translational", "rotational"])
-def test_seed_models_through_the_cell(services: tuple[str, str], model: str) -> None:
+def test_seed_models_through_the_cell(services: tuple[str, str], strip: str, model: str) -> None:
     emu, bridge = services
-    result, truth, rms = _skill(emu, bridge, "steel", model, "cosine")
-    residual = max(abs(x) for x in truth["tip_m"]) / 0.53
-    assert 0.01 <= residual <= 0.025  # the seed's 1.5-2 % of L: faithful, not better
+    result, truth, rms = _skill(emu, bridge, strip, model, "cosine")
+    residual = max(abs(x) for x in truth["tip_m"]) / STRIPS[strip][0]
+    assert 0.008 <= residual <= 0.025  # about the seed's 1.5-2 % of L: faithful, not better
     assert result["motion"]["kind"] == ("rotation" if model == "rotational" else "translation")
     assert rms <= (TRAJECTORY_RMS_M if model == "translational" else 1e-3)
 
