@@ -237,12 +237,7 @@ class Cell:
 
     def mode_amplitudes_m(self) -> FloatArray:
         """Present tip envelope of each bending mode (m): the ground truth per mode."""
-        b = self.beam
-        wd = b.damped_omega
-        decay = b.zeta * b.omega_n
-        return np.asarray(
-            np.abs(b.tip_shape) * np.hypot(b.eta, (b.eta_dot + decay * b.eta) / wd), dtype=float
-        )
+        return self.beam.mode_amplitudes_m()
 
     # ---- reading
     def _cat(self, items: list[Any]) -> Any:

@@ -186,8 +186,6 @@ class Task:
             return True
         if kind == "wait":
             return self._truth(self.block[1], self.block[2])
-        if kind == "cycle":
-            return True
         return True
 
     # ---- helpers

@@ -197,6 +197,15 @@ class StripBeam:
         """The part of the clamp load due to bending alone (force along d, moment about a), per row."""
         return -(eta_ddot @ self.part_u), -(eta_ddot @ self.part_t)
 
+    def mode_amplitudes_m(self) -> FloatArray:
+        """Present tip envelope of each mode (m), from its state: sqrt(eta^2 + ((eta' + zeta w eta) / w_d)^2)."""
+        decay = self.zeta * self.omega_n
+        return np.asarray(
+            np.abs(self.tip_shape)
+            * np.hypot(self.eta, (self.eta_dot + decay * self.eta) / self.damped_omega),
+            dtype=float,
+        )
+
     @property
     def tip_deflection_m(self) -> float:
         """Tip deflection relative to the clamp's rigid-body line (m, +d)."""

@@ -18,6 +18,7 @@ from vplus_bridge.api.routers.streams import readiness
 from vplus_bridge.api.schemas import PlanRequest
 from vplus_bridge.cell.client import ControllerClient, ControllerError
 from vplus_bridge.core.errors import DampingError
+from vplus_bridge.core.geometry import Geometry, scalar_signal
 from vplus_bridge.service import PlannedProgram, plan_from_arrays, sensor_filter_of
 from vplus_bridge.settings import Settings
 
@@ -125,7 +126,10 @@ def run_skill(
     ta, wa = client.read_wrench(t_end + settle_filter, t_obs, rate_hz)
     phases["observe_s"] = t_obs - t_end
     phases["skill_s"] = motion["end_s"] - t_start
-    signal = _signal(req, wa)
+    g = req.geometry
+    geometry = Geometry.build(g.beam_axis, g.deflection_axis, g.clamp_point_m, g.signal)
+    d = np.asarray(planned.response["estimate"]["deflection_axis"])  # the axis the plan used
+    signal = scalar_signal(wa, geometry, d) if ta.size else np.zeros(0)
     after = {
         "t0_s": float(ta[0]) if ta.size else t_end,
         "t1_s": float(ta[-1]) if ta.size else t_obs,
@@ -137,15 +141,3 @@ def run_skill(
     before = planned.response["estimate"]["signal_amplitude"]
     after["signal_reduction"] = float(after["signal_peak_to_peak"] / (2 * before)) if before else math.nan
     return SkillResult(planned, phases, after, replies)
-
-
-def _signal(req: PlanRequest, w: np.ndarray) -> np.ndarray:
-    if w.size == 0:
-        return np.zeros(0)
-    b = np.asarray(req.geometry.beam_axis)
-    d = np.asarray(req.geometry.deflection_axis or [0.0, 0.0, 0.0])
-    c = np.asarray(req.geometry.clamp_point_m)
-    if req.geometry.signal == "force" or not np.any(d):
-        return np.asarray(w[:, :3] @ (d if np.any(d) else b), dtype=float)
-    m = w[:, 3:] - np.cross(c, w[:, :3])
-    return np.asarray(m @ np.cross(b, d), dtype=float)

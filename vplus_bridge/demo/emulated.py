@@ -101,7 +101,7 @@ def run_emulated(
     beam = cell.beam
     period = 2 * math.pi / float(beam.damped_omega[0])
     cell.advance(motion["start_s"] - cell.time_s)
-    start_env = _envelope(cell)
+    start_env = float(cell.mode_amplitudes_m()[0])
     cell.advance(motion["end_s"] - cell.time_s + 2 * period)
     truth = cell.truth(motion["end_s"], cell.time_s)
     L = strip.length_m
@@ -115,16 +115,8 @@ def run_emulated(
     zeta, omega = float(beam.zeta[0]), float(beam.damped_omega[0])
     free = math.log(start_env / L / residual) / (zeta * omega) if residual > 0 else math.inf
     mode1 = (
-        _envelope(cell) * math.exp(2 * period * zeta * float(beam.omega_n[0])) / L
+        float(cell.mode_amplitudes_m()[0]) * math.exp(2 * period * zeta * float(beam.omega_n[0])) / L
     )  # back to the motion's end
     return EmulatedResult(
         planned, start_env / L, residual, mode1, rms, motion["end_s"] - t_release, free, cell
     )
-
-
-def _envelope(cell: Cell) -> float:
-    beam = cell.beam
-    w = float(beam.damped_omega[0])
-    eta, eta_dot = float(beam.eta[0]), float(beam.eta_dot[0])
-    zw = float(beam.zeta[0] * beam.omega_n[0])
-    return abs(float(beam.tip_shape[0])) * math.hypot(eta, (eta_dot + zw * eta) / w)

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from emulator.physics.beam import StripBeam
 from emulator.physics.workpieces import ALUMINIUM, BRASS, STEEL, Strip
 from vplus_bridge.core.filters import SensorFilter
 from vplus_bridge.core.geometry import Geometry
@@ -109,15 +108,7 @@ def run(
         beam.step(dt_s, 0.0 if rot else acc, acc if rot else 0.0)
         tips[i] = beam.tip_deflection_m
         if start_env is None and times[i] >= prof.start_s:
-            start_env = _envelope(beam)
+            start_env = float(beam.mode_amplitudes_m()[0])
     after = times >= prof.end_s
     residual = float(np.max(np.abs(tips[after])))
     return LoopResult(p, initial_fraction, (start_env or 0.0) / L, residual / L)
-
-
-def _envelope(beam: StripBeam) -> float:
-    """Amplitude of the first mode's tip motion from its state (m)."""
-    w = float(beam.damped_omega[0])
-    eta, eta_dot = beam.eta[0], beam.eta_dot[0]
-    zeta_w = beam.zeta[0] * beam.omega_n[0]
-    return abs(beam.tip_shape[0]) * math.hypot(eta, (eta_dot + zeta_w * eta) / w)
