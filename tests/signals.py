@@ -36,14 +36,17 @@ def window(
     rate_hz: float = 1000.0,
     t_end: float = 5.0,
 ) -> tuple[np.ndarray, np.ndarray]:
-    rng = np.random.default_rng(seed)
     n = round(periods / truth.frequency_hz * rate_hz)
     t = t_end - np.arange(n)[::-1] / rate_hz
-    tau = t - t_end
+    return t, signal_at(truth, t - t_end, noise_fraction, seed)
+
+
+def signal_at(truth: Truth, tau: np.ndarray, noise_fraction: float, seed: int) -> np.ndarray:
+    """The truth's signal at times ``tau`` (s, 0 = the reference), plus white noise."""
+    rng = np.random.default_rng(seed)
     y = truth.offset + truth.amplitude * np.exp(-truth.alpha * tau) * np.cos(
         truth.omega * tau - truth.phase_rad
     )
     w2 = truth.second_ratio * truth.omega
     y += truth.second_fraction * truth.amplitude * np.exp(-6 * truth.alpha * tau) * np.cos(w2 * tau + 1.1)
-    y += rng.normal(0.0, noise_fraction * truth.amplitude, n)
-    return t, y
+    return np.asarray(y + rng.normal(0.0, noise_fraction * truth.amplitude, tau.size))

@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 import pytest
-from signals import Truth, window
+from signals import Truth, signal_at, window
 
+from vplus_bridge.core.blocks import reduce, uniform_step
 from vplus_bridge.core.errors import DampingError
 from vplus_bridge.core.extrema import ExtremumDetector, estimate_extrema
 from vplus_bridge.core.fit import MIN_FIT_PERIODS, estimate_fit
@@ -129,3 +130,59 @@ def test_noise_sweep_fit_outlasts_extrema() -> None:
     fit_hi, ext_hi = _sweep(estimate_fit, 0.3, seeds), _sweep(estimate_extrema, 0.3, seeds)
     assert fit_hi[0] < 0.01 and fit_hi[1] == 0  # the fit still answers at 30 %
     assert ext_hi[0] > 0.01 or ext_hi[1] > 0  # the extrema method has broken down (or refuses)
+
+
+BLOCK_EXACT = 1e-12  # relative to the amplitude: the block-mean identity is exact
+REDUCTION_PRECISION = 1.25  # RMS error with block means over RMS error on every sample
+
+
+def test_block_means_of_damped_sinusoids_are_damped_sinusoids() -> None:
+    """Block means keep each mode's s; the phasor picks up G(s); the offset passes."""
+    dt, n, size = 0.001, 2003, 13
+    tau = -dt * np.arange(n)[::-1]
+    modes = [(complex(-0.4, 11.0), complex(0.8, -0.3)), (complex(-2.0, 69.0), complex(0.1, 0.05))]
+    y = 0.25 + sum(np.real(c * np.exp(s * tau)) for s, c in modes)
+    blocks = reduce(tau, y, size, dt)
+    assert blocks.y.size == n // size and blocks.tau_s[-1] == tau[-1]
+    predicted = 0.25 + sum(np.real(c * blocks.gain(s) * np.exp(s * blocks.tau_s)) for s, c in modes)
+    assert blocks.y == pytest.approx(predicted, abs=BLOCK_EXACT)
+
+
+def _jittered(truth: Truth, periods: float, jitter_steps: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A 1 kHz window whose time stamps wander by up to ``jitter_steps`` of a step, 1 % noise."""
+    t, _ = window(truth, periods, 0.0, seed)
+    t = t + np.random.default_rng(100 + seed).uniform(-1e-3, 1e-3, t.size) * jitter_steps
+    return t, signal_at(truth, t - t[-1], 0.01, seed)
+
+
+def test_irregular_timestamps_skip_the_reduction_and_meet_the_spec() -> None:
+    truth = Truth()
+    t, y = _jittered(truth, 1.0, 0.3, 3)
+    assert uniform_step(t - t[-1]) is None
+    est = estimate_fit(t, y)
+    assert est.quality["block_size"] == 1
+    assert est.frequency_hz == pytest.approx(truth.frequency_hz, rel=FREQ_TOL)
+    assert est.oscillation.amplitude == pytest.approx(truth.amplitude, rel=AMP_TOL)
+    assert est.oscillation.damping_ratio == pytest.approx(truth.damping_ratio, abs=ZETA_TOL)
+    assert est.second_mode is not None
+    assert est.second_mode.omega_rad_s == pytest.approx(truth.second_ratio * truth.omega, rel=0.01)
+
+
+def test_block_means_lose_almost_no_precision() -> None:
+    """Two periods, 1 % noise: the reduced fit's errors against the fit on every sample.
+
+    A jitter of 0.2 % of a step (above the 0.1 % uniformity tolerance) turns the reduction off
+    without changing the signal.
+    """
+    truth = Truth()
+    errs: dict[bool, list[tuple[float, float]]] = {True: [], False: []}
+    for seed in range(12):
+        for reduced, jitter in ((True, 0.0), (False, 0.002)):
+            t, y = _jittered(truth, 2.0, jitter, seed)
+            est = estimate_fit(t, y)
+            assert (est.quality["block_size"] > 1) is reduced
+            errs[reduced].append(
+                (est.frequency_hz / truth.frequency_hz - 1, est.oscillation.amplitude / truth.amplitude - 1)
+            )
+    rms = {k: np.sqrt(np.mean(np.square(v), axis=0)) for k, v in errs.items()}
+    assert np.all(rms[True] <= REDUCTION_PRECISION * rms[False])

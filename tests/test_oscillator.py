@@ -12,11 +12,12 @@ from vplus_bridge.core.oscillator import (
     cosine_start_times,
     forced_state_matrix,
     free_response,
+    harmonic_state_matrix,
     seed_amplitude,
     seed_phase_rad,
     transition_matrix,
 )
-from vplus_bridge.core.profiles import design_cosine
+from vplus_bridge.core.profiles import design_cosine, smooth_basis
 from vplus_bridge.core.sinusoid import DampedSinusoid
 
 RESIDUAL_TOL = 1e-6  # of x0, the issue's bound
@@ -90,6 +91,9 @@ def test_later_half_cycles_flip_the_sign_and_carry_the_decay() -> None:
     assert amps[2] == pytest.approx(amps[0] * decay**2, rel=1e-9)
 
 
+CLOSED_FORM_TOL = 1e-10  # relative to the largest entry
+
+
 def test_general_gripper_motion_response_matches_integration() -> None:
     """The state after any gripper acceleration: -gamma G c, G from forced_state_matrix."""
     a, w = 0.05 * WN, WN * math.sqrt(1 - 0.05**2)
@@ -101,3 +105,18 @@ def test_general_gripper_motion_response_matches_integration() -> None:
     predicted = transition_matrix(a, w, duration) @ s0 - g @ coef
     end = _simulate(a, w, lambda t: coef[0] * math.sin(3 * t) + coef[1] * t * t, 0.0, duration, s0)
     assert predicted == pytest.approx(end, abs=1e-11)
+
+
+@pytest.mark.parametrize(
+    ("zeta", "harmonic_at_resonance"), [(0.0, False), (0.02, False), (0.3, False), (0.0, True)]
+)
+def test_harmonic_state_matrix_is_the_quadrature_in_closed_form(
+    zeta: float, harmonic_at_resonance: bool
+) -> None:
+    """The smooth profile's closed form equals the Gauss-Legendre integral, resonance included."""
+    terms = 8
+    a, w = zeta * WN, WN * math.sqrt(1 - zeta**2)
+    duration = 2.0 * math.pi * 3 / w if harmonic_at_resonance else 0.41  # nu_3 = w exactly
+    quad = forced_state_matrix(a, w, duration, smooth_basis(duration, terms))
+    closed = harmonic_state_matrix(a, w, duration, terms)
+    assert closed == pytest.approx(quad, abs=CLOSED_FORM_TOL * float(np.max(np.abs(quad))))

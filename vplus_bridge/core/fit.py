@@ -5,10 +5,12 @@ Model, with ``tau = t - t_ref`` and ``t_ref`` the last sample time:
     y = offset + exp(-alpha tau) (a cos(omega tau) + b sin(omega tau))
         [+ exp(-alpha2 tau) (a2 cos(omega2 tau) + b2 sin(omega2 tau))]
 
-Start values come from a variable-projection grid search (the linear parameters are solved
-exactly for each trial frequency); the full model is then refined by Levenberg-Marquardt
-(``scipy.optimize.least_squares``) with an analytic Jacobian. A second, faster component (the
-strip's second bending mode) is added when the residual shows one.
+A uniformly sampled window is first reduced to block means (:mod:`vplus_bridge.core.blocks`:
+exact for this model, nearly lossless in precision, ten times fewer points). Start values come
+from a variable-projection grid search (the linear parameters are solved exactly for each trial
+frequency); the model is then refined by Levenberg-Marquardt with an analytic Jacobian. A
+second, faster component (the strip's second bending mode) is added when the residual's
+periodogram shows one. The residual, R^2 and SNR are reported on every original sample.
 """
 
 from __future__ import annotations
@@ -17,7 +19,9 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg.lapack import dposv
 
+from vplus_bridge.core.blocks import Blocks, block_size, dominant_frequency_hz, reduce, uniform_step
 from vplus_bridge.core.errors import DampingError
 from vplus_bridge.core.estimate import SecondMode, SignalEstimate
 from vplus_bridge.core.signal_checks import (
@@ -38,19 +42,19 @@ MIN_SAMPLES_PER_PERIOD = 8.0
 MIN_SNR = 3.0
 #: A damping ratio below this means a growing oscillation, not a free decay.
 MIN_DAMPING_RATIO = -0.02
-#: The grid search works on at most this many samples.
-GRID_SAMPLES = 150
-#: Samples the start-value fits work on before the final fit on every sample.
-COARSE_SAMPLES = 160
+#: The grid search works on at most this many samples (it only has to find the basin).
+GRID_SAMPLES = 80
 #: The second component is looked for between 2.5 and this many times the first frequency
 #: (a uniform cantilever has 6.27; a held part or taper moves it, not past this).
 SECOND_MODE_MAX_RATIO = 12.0
 #: A second component must stand this many noise sigmas above the residual to be fitted.
 SECOND_MODE_SIGMAS = 6.0
-#: The final fit on every sample starts close to its optimum: a few iterations suffice.
-FINAL_ITERATIONS = 2
+#: The second component is looked for below this fraction of the blocks' Nyquist frequency.
+SECOND_MODE_NYQUIST_FRACTION = 0.8
+#: Zero padding of the second-mode periodogram: a quarter cycle over the window per bin.
+PERIODOGRAM_PADDING = 4
 #: Relative convergence tolerance of the Levenberg-Marquardt iterations.
-REL_TOL = 1e-7
+REL_TOL = 1e-6
 GRID_POINTS_PER_DECADE = 20
 
 
@@ -60,11 +64,11 @@ def _grid_search(
     """Best undamped frequency on a log grid: ``(omega, rss, linear coefficients)``.
 
     Variable projection: for each trial frequency the linear coefficients (offset, cos, sin)
-    are solved exactly from their 3x3 normal equations. ``fine``: steps of a quarter cycle over
-    the window at the top frequency (a fast mode completes many cycles: a coarse grid would
-    dephase it and miss it).
+    are solved exactly; the offset is projected out by centring, which leaves a 2x2 system
+    solved in closed form. ``fine``: steps of a quarter cycle over the window at the top
+    frequency (a fast mode completes many cycles: a coarse grid would dephase it and miss it).
     """
-    step = max(1, tau.size // GRID_SAMPLES)
+    step = max(1, -(-tau.size // GRID_SAMPLES))  # ceil
     tg, yg = tau[::step], y[::step]
     if fine:
         span = float(tau[-1] - tau[0]) or 1.0
@@ -74,29 +78,20 @@ def _grid_search(
         points = int(
             np.clip(GRID_POINTS_PER_DECADE * math.log10(omega_hi / omega_lo), 8, 4 * GRID_POINTS_PER_DECADE)
         )
-    omegas = np.geomspace(omega_lo, omega_hi, points)
-    ph = omegas[:, None] * tg[None, :]
+    omegas = np.exp(np.linspace(math.log(omega_lo), math.log(omega_hi), points))
+    ph = np.outer(omegas, tg)
     C, S = np.cos(ph), np.sin(ph)
-    cc, ss, cs = np.einsum("gn,gn->g", C, C), np.einsum("gn,gn->g", S, S), np.einsum("gn,gn->g", C, S)
-    yc, ys = C @ yg, S @ yg
+    y0 = yg
     if with_offset:
-        sc, sn = C.sum(axis=1), S.sum(axis=1)
-        n = float(tg.size)
-        gram = np.stack(
-            [
-                np.stack([np.full_like(cc, n), sc, sn], -1),
-                np.stack([sc, cc, cs], -1),
-                np.stack([sn, cs, ss], -1),
-            ],
-            -2,
-        )
-        rhs = np.stack([np.full_like(yc, yg.sum()), yc, ys], -1)
-    else:
-        gram = np.stack([np.stack([cc, cs], -1), np.stack([cs, ss], -1)], -2)
-        rhs = np.stack([yc, ys], -1)
-    coef = np.linalg.solve(gram + 1e-12 * np.eye(gram.shape[-1]), rhs[..., None])[..., 0]
-    # rss = |y|^2 - coef . rhs for the least-squares solution
-    rss = float(yg @ yg) - np.sum(coef * rhs, axis=1)
+        c_mean, s_mean, y_mean = C.mean(axis=1), S.mean(axis=1), float(yg.mean())
+        C -= c_mean[:, None]
+        S -= s_mean[:, None]
+        y0 = yg - y_mean
+    cc, ss, cs = np.einsum("gn,gn->g", C, C), np.einsum("gn,gn->g", S, S), np.einsum("gn,gn->g", C, S)
+    yc, ys = C @ y0, S @ y0
+    det = cc * ss - cs * cs + 1e-12 * (cc + ss) ** 2
+    ca, cb = (ss * yc - cs * ys) / det, (cc * ys - cs * yc) / det
+    rss = float(y0 @ y0) - (ca * yc + cb * ys)
     best = int(np.argmin(rss))
     om = float(omegas[best])
     if 0 < best < points - 1:
@@ -105,79 +100,181 @@ def _grid_search(
         if den > 0:
             shift = float(np.clip(0.5 * (r0 - r2) / den, -0.5, 0.5))
             om = float(omegas[best] * (omegas[1] / omegas[0]) ** shift)
-    return om, float(rss[best]), coef[best]
+    lin = np.array([ca[best], cb[best]])
+    if with_offset:
+        lin = np.array([y_mean - ca[best] * c_mean[best] - cb[best] * s_mean[best], ca[best], cb[best]])
+    return om, float(rss[best]), lin
 
 
-def _model(p: FloatArray, tau: FloatArray, modes: int) -> tuple[FloatArray, FloatArray]:
-    """Model values and Jacobian for parameters ``[offset, (a, b, alpha, omega) * modes]``."""
-    y = np.full_like(tau, p[0])
-    jac = np.empty((tau.size, 1 + 4 * modes))
-    jac[:, 0] = 1.0
-    for m in range(modes):
-        a, b, alpha, omega = p[1 + 4 * m : 5 + 4 * m]
-        z = np.exp(complex(-alpha, omega) * tau)  # env * (cos + i sin)
-        ec, es = z.real, z.imag
-        osc = a * ec + b * es
-        y += osc
-        k = 1 + 4 * m
-        jac[:, k] = ec
-        jac[:, k + 1] = es
-        jac[:, k + 2] = -tau * osc
-        jac[:, k + 3] = tau * (b * ec - a * es)
-    return y, jac
+def _exponentials(s: NDArray[np.complex128], tau: FloatArray, step_s: float | None) -> NDArray[np.complex128]:
+    """``exp(s_m tau)`` for each complex frequency ``s_m``, shape (len(s), len(tau)).
+
+    With a uniform ``step_s`` a running product (the rotation by one step) replaces the complex
+    exponentials, three to five times cheaper; its rounding grows like ``len(tau) * 1e-16``.
+    """
+    if step_s is None:
+        return np.exp(np.outer(s, tau))
+    z = np.empty((s.size, tau.size), dtype=complex)
+    z[:, 0] = np.exp(s * tau[0])
+    z[:, 1:] = np.exp(s * step_s)[:, None]
+    return np.cumprod(z, axis=1, out=z)
+
+
+def _model(p: FloatArray, tau: FloatArray, modes: int, step_s: float | None) -> tuple[FloatArray, FloatArray]:
+    """Model values and Jacobian for parameters ``[offset, (a, b, alpha, omega) * modes]``.
+
+    All modes at once: row ``1 + 4 m + j`` of the (parameters x samples) Jacobian is the
+    derivative by parameter ``j`` of mode ``m``; the transpose is returned.
+    """
+    q = p[1:].reshape(modes, 4)
+    a, b = q[:, 0:1], q[:, 1:2]
+    z = _exponentials(-q[:, 2] + 1j * q[:, 3], tau, step_s)  # env * (cos + i sin)
+    jac = np.empty((1 + 4 * modes, tau.size))
+    jac[0] = 1.0
+    ec, es = z.real, z.imag
+    osc = a * ec + b * es
+    jac[1::4], jac[2::4] = ec, es
+    jac[3::4] = -tau * osc
+    jac[4::4] = tau * (b * ec - a * es)
+    return p[0] + osc.sum(axis=0), jac.T
 
 
 def _refine(
-    p0: FloatArray, tau: FloatArray, y: FloatArray, modes: int, max_iter: int = 50
+    p0: FloatArray,
+    tau: FloatArray,
+    y: FloatArray,
+    modes: int,
+    step_s: float | None,
+    max_iter: int = 50,
+    rel_tol: float = REL_TOL,
 ) -> tuple[FloatArray, FloatArray, int, FloatArray]:
     """Levenberg-Marquardt with the analytic Jacobian and Marquardt's diagonal scaling.
 
-    Hand-written rather than ``scipy.optimize.least_squares`` because the problem is tiny
-    (<= 9 parameters) and the planner's latency budget is a few milliseconds: the normal
-    equations are 9x9 and the per-call overhead of the general solver dominated.
+    Returns the parameters, the residual ``y - model``, the evaluations and the Jacobian. It
+    stops when a step gains, or the linearised model predicts it would gain, less than
+    ``rel_tol`` of the cost. Hand-written rather than ``scipy.optimize.least_squares`` because
+    the problem is tiny (<= 9 parameters) and the planner's latency budget is a few
+    milliseconds: the normal equations are 9x9 and the general solver's overhead dominated.
     """
-    p = p0.astype(float).copy()
-    model, jac = _model(p, tau, modes)
+    p = p0.astype(float)
+    model, jac = _model(p, tau, modes, step_s)
     r = y - model
     cost = float(r @ r)
     lam = 1e-3
     nfev = 1
+    diag_idx = np.diag_indices(p.size)
     for _ in range(max_iter):
         jtj = jac.T @ jac
         g = jac.T @ r
-        diag = np.diag(jtj).copy()
-        diag[diag == 0] = 1.0
-        improved = False
+        diag = jtj[diag_idx].copy()
+        diag[diag == 0.0] = 1.0
+        improved = converged = False
         while lam < 1e12:
-            try:
-                dp = np.linalg.solve(jtj + lam * np.diag(diag), g)
-            except np.linalg.LinAlgError:
+            a = jtj.copy()
+            a[diag_idx] += lam * diag
+            _, dp, info = dposv(a, g)  # Cholesky: the damped normal matrix is positive definite
+            if info != 0:
                 lam *= 10.0
                 continue
+            predicted = 2.0 * float(g @ dp) - float(dp @ jtj @ dp)
+            if 0.0 <= predicted <= rel_tol * cost:
+                converged = True  # not worth an evaluation
+                break
             p_new = p + dp
-            with np.errstate(over="ignore", invalid="ignore"):
-                m_new, j_new = _model(p_new, tau, modes)
-                r_new = y - m_new
-                c_new = float(r_new @ r_new)
+            m_new, j_new = _model(p_new, tau, modes, step_s)  # the caller silences overflow
+            r_new = y - m_new
+            c_new = float(r_new @ r_new)
             nfev += 1
-            if math.isfinite(c_new) and c_new <= cost and np.all(np.isfinite(j_new)):
+            # a finite cost means finite model values, hence a finite Jacobian
+            if c_new <= cost and math.isfinite(c_new):
                 converged = (
-                    cost - c_new <= REL_TOL * cost
-                    or float(np.max(np.abs(dp) / (np.abs(p_new) + 1e-12))) <= REL_TOL
+                    cost - c_new <= rel_tol * cost
+                    or float(np.max(np.abs(dp) / (np.abs(p_new) + 1e-12))) <= rel_tol
                 )
                 p, r, jac, cost = p_new, r_new, j_new, c_new
                 lam = max(lam / 10.0, 1e-12)
                 improved = True
                 break
             lam *= 10.0
-        if not improved or converged:
+        if converged or not improved:
             break
-    return p, -r, nfev, jac
+    return p, r, nfev, jac
+
+
+def _values(p: FloatArray, tau: FloatArray, modes: int, step_s: float | None) -> FloatArray:
+    """Model values only (no Jacobian) for parameters ``[offset, (a, b, alpha, omega) * modes]``."""
+    q = p[1:].reshape(modes, 4)
+    z = _exponentials(-q[:, 2] + 1j * q[:, 3], tau, step_s)
+    return np.asarray(p[0] + (q[:, 0:1] * z.real + q[:, 1:2] * z.imag).sum(axis=0), dtype=float)
+
+
+def _periodogram_peak(
+    tau: FloatArray, x: FloatArray, omega_lo: float, omega_hi: float
+) -> tuple[float, float, FloatArray] | None:
+    """Strongest sinusoid of a uniformly sampled ``x`` in a band: ``(omega, rss, [a, b])``.
+
+    The zero-padded periodogram steps a quarter cycle over the window (a coarser step could
+    dephase a fast mode and miss it); the peak is refined by a parabola and its linear
+    coefficients solved exactly. None when the band holds no bin.
+    """
+    dt = float(tau[1] - tau[0])
+    size = PERIODOGRAM_PADDING * x.size
+    spec = np.fft.rfft(x, size)
+    power = spec.real**2 + spec.imag**2
+    bin_w = 2.0 * math.pi / (size * dt)
+    lo, hi = math.ceil(omega_lo / bin_w), min(math.floor(omega_hi / bin_w), power.size - 2)
+    if hi < lo:
+        return None
+    k = lo + int(np.argmax(power[lo : hi + 1]))
+    r0, r1, r2 = power[k - 1 : k + 2]
+    den = r0 - 2.0 * r1 + r2
+    shift = float(np.clip(0.5 * (r0 - r2) / den, -0.5, 0.5)) if den < 0 else 0.0
+    omega = (k + shift) * bin_w
+    c, s = np.cos(omega * tau), np.sin(omega * tau)
+    gram = np.array([[c @ c, c @ s], [c @ s, s @ s]])
+    rhs = np.array([c @ x, s @ x])
+    coef = np.linalg.solve(gram + 1e-12 * np.eye(2), rhs)
+    return omega, float(x @ x - coef @ rhs), coef
+
+
+def _second_mode_start(
+    blocks: Blocks, resid: FloatArray, omega_lo: float, omega_hi: float, uniform: bool
+) -> tuple[float, float, FloatArray] | None:
+    """Start values ``(omega, rss after, [a, b])`` of a second mode in the residual."""
+    if uniform:
+        return _periodogram_peak(blocks.tau_s, resid, omega_lo, omega_hi)
+    return _grid_search(blocks.tau_s, resid, omega_lo, omega_hi, False, fine=True)
+
+
+def _unblock(p: FloatArray, cov: FloatArray, blocks: Blocks, modes: int) -> tuple[FloatArray, FloatArray]:
+    """Parameters and covariance of the block-mean fit, referred back to the samples.
+
+    Each mode's phasor ``c = a - i b`` is divided by the block gain ``G(s)``; the covariance of
+    ``(a, b)`` follows through the same (real 2x2) linear map.
+    """
+    if blocks.size == 1:
+        return p, cov
+    p = p.copy()
+    jac = np.eye(p.size)
+    for m in range(modes):
+        k = 1 + 4 * m
+        a, b, alpha, omega = p[k : k + 4]
+        h = 1.0 / blocks.gain(complex(-alpha, omega))
+        c = h * complex(a, -b)
+        p[k], p[k + 1] = c.real, -c.imag
+        jac[k : k + 2, k : k + 2] = [[h.real, h.imag], [-h.imag, h.real]]
+    return p, jac @ cov @ jac.T
 
 
 def estimate_fit(t_s: ArrayLike, y_in: ArrayLike, field: str = "wrench") -> SignalEstimate:
     """Fit a damped sinusoid (plus an optional second mode) to the whole window."""
     t, y = as_series(t_s, y_in, field)
+    # Trial steps of the fit may overflow; they are rejected on their non-finite cost.
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _estimate(t, y, field)
+
+
+def _estimate(t: FloatArray, y: FloatArray, field: str) -> SignalEstimate:
     check_not_clipped(y, f"{field}.samples")
     t_ref = float(t[-1])
     tau = t - t_ref
@@ -189,43 +286,62 @@ def estimate_fit(t_s: ArrayLike, y_in: ArrayLike, field: str = "wrench") -> Sign
         raise DampingError(
             f"{field}.samples", "window too short for its sample rate: no frequency can be resolved"
         )
-    # Start values on a decimated copy, then the final fit on every sample.
-    step = max(1, t.size // COARSE_SAMPLES)
-    tau_c, y_c = tau[::step], y[::step]
-    omega_hi_c = min(omega_hi, 2.0 * math.pi / (MIN_SAMPLES_PER_PERIOD * dt * step))
-    omega0, _, lin = _grid_search(tau_c, y_c, omega_lo, max(omega_hi_c, 1.5 * omega_lo), True)
-    p, resid_c, nfev, _ = _refine(np.array([lin[0], lin[1], lin[2], 0.0, omega0]), tau_c, y_c, 1)
+    step = uniform_step(tau)
+    if step is None:  # irregular sampling: every sample, no reduction
+        blocks = Blocks(tau, y, 1, dt)
+    else:
+        blocks = reduce(tau, y, block_size(y.size, step, dominant_frequency_hz(y, step)), step)
+    tau_b, y_b = blocks.tau_s, blocks.y
+    dt_b = dt * blocks.size
+    step_b = None if step is None else step * blocks.size
+    omega_hi_b = min(omega_hi, 2.0 * math.pi / (MIN_SAMPLES_PER_PERIOD * dt_b))
+    omega0, _, lin = _grid_search(tau_b, y_b, omega_lo, max(omega_hi_b, 1.5 * omega_lo), True)
+    # A fully converged one-mode fit: a rougher start for the two-mode fit loses short,
+    # strongly damped windows to a wrong minimum.
+    p1 = np.array([lin[0], lin[1], lin[2], 0.0, omega0])
+    p, resid_b, nfev, jac = _refine(p1, tau_b, y_b, 1, step_b)
     modes = 1
 
     # A second, faster mode where the residual holds one.
-    second: SecondMode | None = None
-    rss1 = float(resid_c @ resid_c)
-    om2_lo, om2_hi = 2.5 * abs(p[4]), min(omega_hi_c, SECOND_MODE_MAX_RATIO * abs(p[4]))
-    if om2_hi > om2_lo * 1.05:
-        om2, rss_after, lin2 = _grid_search(tau_c, -resid_c, om2_lo, om2_hi, False, fine=True)
+    rss1 = float(resid_b @ resid_b)
+    om2_lo = 2.5 * abs(p[4])
+    om2_hi = min(SECOND_MODE_MAX_RATIO * abs(p[4]), SECOND_MODE_NYQUIST_FRACTION * math.pi / dt_b)
+    found = (
+        _second_mode_start(blocks, resid_b, om2_lo, om2_hi, step is not None)
+        if om2_hi > om2_lo * 1.05
+        else None
+    )
+    if found is not None:
+        om2, rss_after, lin2 = found
         amp2 = float(np.hypot(lin2[0], lin2[1]))
         # significant against the residual noise (6 sigma of a sinusoid's amplitude estimate)
         # and not negligible against the first mode
-        noise_amp = math.sqrt(rss1 / tau_c.size) * math.sqrt(2.0 / tau_c.size)
+        noise_amp = math.sqrt(rss1 / tau_b.size) * math.sqrt(2.0 / tau_b.size)
         if (
             amp2 > SECOND_MODE_SIGMAS * noise_amp
             and amp2 > 0.02 * float(np.hypot(p[1], p[2]))
             and rss_after < rss1
         ):
             p0b = np.concatenate([p, [lin2[0], lin2[1], 0.0, om2]])
-            pb, residb, nfevb, _ = _refine(p0b, tau_c, y_c, 2)
+            pb, residb, nfevb, jacb = _refine(p0b, tau_b, y_b, 2, step_b)
             nfev += nfevb
             if float(residb @ residb) < rss1 and abs(pb[8]) > 1.5 * abs(pb[4]):
-                p, modes = pb, 2
-    p, resid, nfev_full, jac = _refine(p, tau, y, modes, max_iter=FINAL_ITERATIONS)
-    nfev += nfev_full
+                p, resid_b, jac, modes = pb, residb, jacb, 2
+
+    n, k = t.size, p.size
+    s2_b = float(resid_b @ resid_b) / max(tau_b.size - k, 1)
+    cov_b: FloatArray
+    try:
+        cov_b = np.asarray(s2_b * np.linalg.inv(jac.T @ jac), dtype=float)
+    except np.linalg.LinAlgError:
+        cov_b = np.full((k, k), np.inf)
+    p, cov = _unblock(p, cov_b, blocks, modes)
+    resid = y - _values(p, tau, modes, step)
 
     offset, a, b, alpha, omega = (float(x) for x in p[:5])
     if omega < 0:  # same signal, canonical sign
         omega, b = -omega, -b
-    n, k = t.size, p.size
-    s2 = float(resid @ resid) / max(n - k, 1)
-    rms = math.sqrt(s2)
+    rms = math.sqrt(float(resid @ resid) / max(n - k, 1))
     amplitude = math.hypot(a, b)
     periods = duration * omega / (2.0 * math.pi)
     if periods < MIN_FIT_PERIODS:
@@ -243,7 +359,8 @@ def estimate_fit(t_s: ArrayLike, y_in: ArrayLike, field: str = "wrench") -> Sign
             f"no oscillation above the noise: envelope {mid_env:.3g} against residual RMS "
             f"{rms:.3g} (SNR {snr:.2f} < {MIN_SNR})",
         )
-    check_no_slower_component(tau, resid, amplitude, omega / (2 * math.pi), f"{field}.samples")
+    # a slow trend survives block averaging unchanged: look for it in the blocks' residual
+    check_no_slower_component(tau_b, resid_b, amplitude, omega / (2 * math.pi), f"{field}.samples")
     zeta = alpha / math.hypot(alpha, omega)
     if zeta < MIN_DAMPING_RATIO:
         raise DampingError(
@@ -251,10 +368,6 @@ def estimate_fit(t_s: ArrayLike, y_in: ArrayLike, field: str = "wrench") -> Sign
             f"the oscillation grows (damping ratio {zeta:.4f}): not a free decay after a motion",
         )
 
-    try:
-        cov = s2 * np.linalg.inv(jac.T @ jac)
-    except np.linalg.LinAlgError:
-        cov = np.full((k, k), np.inf)
     var = np.diag(cov)
     # Amplitude and damping ratio by first-order propagation.
     g_amp = np.zeros(k)
@@ -271,6 +384,7 @@ def estimate_fit(t_s: ArrayLike, y_in: ArrayLike, field: str = "wrench") -> Sign
         "amplitude": math.sqrt(max(float(g_amp @ cov @ g_amp), 0.0)),
         "damping_ratio": math.sqrt(max(float(g_z @ cov @ g_z), 0.0)),
     }
+    second: SecondMode | None = None
     if modes == 2:
         a2, b2, alpha2, omega2 = (float(x) for x in p[5:9])
         if omega2 < 0:
@@ -285,6 +399,7 @@ def estimate_fit(t_s: ArrayLike, y_in: ArrayLike, field: str = "wrench") -> Sign
         "r_squared": 1.0 - float(resid @ resid) / tss if tss > 0 else 0.0,
         "snr": snr,
         "samples": int(n),
+        "block_size": blocks.size,
         "window_s": duration,
         "window_periods": periods,
         "modes_fitted": modes,

@@ -67,6 +67,13 @@ class Geometry:
         return cls(b, d, c, signal)
 
 
+def cross3(u: FloatArray, v: FloatArray) -> FloatArray:
+    """``u x v`` for two 3-vectors (``np.cross`` costs ten times more for one pair)."""
+    return np.array(
+        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]], dtype=float
+    )
+
+
 def check_wrench(samples: ArrayLike, field: str = "wrench.samples") -> FloatArray:
     w = np.asarray(samples, dtype=float)
     if w.ndim != 2 or w.shape[1] != 6:
@@ -99,7 +106,7 @@ def estimate_deflection_axis(wrench: FloatArray, geometry: Geometry) -> tuple[Fl
         raise DampingError("geometry.deflection_axis", "no oscillating moment or force to find it from")
     axis = vt[0] - (vt[0] @ b) * b
     axis /= np.linalg.norm(axis)
-    d = np.cross(axis, b) if geometry.signal == "moment" else axis
+    d = cross3(axis, b) if geometry.signal == "moment" else axis
     d /= np.linalg.norm(d)
     if d[int(np.argmax(np.abs(d)))] < 0:
         d = -d
@@ -110,8 +117,9 @@ def estimate_deflection_axis(wrench: FloatArray, geometry: Geometry) -> tuple[Fl
 def scalar_signal(wrench: FloatArray, geometry: Geometry, d: FloatArray) -> FloatArray:
     """The scalar the estimators work on: ``M_c . a`` (N m) or ``F . d`` (N)."""
     if geometry.signal == "moment":
-        a = np.cross(geometry.beam_axis, d)
-        return np.asarray(clamp_moment(wrench, geometry.clamp_point_m) @ a, dtype=float)
+        # (M - c x F) . a = M . a - F . (a x c): one product with a 6-vector
+        a = cross3(geometry.beam_axis, d)
+        return np.asarray(wrench @ np.concatenate([-cross3(a, geometry.clamp_point_m), a]), dtype=float)
     return np.asarray(wrench[:, :3] @ d, dtype=float)
 
 
@@ -138,7 +146,7 @@ def workpiece_from_static(
             "workpiece.calibrated",
             "the static force is zero: is the sensor really tared without the workpiece?",
         )
-    r_perp = np.cross(force_n, moment_nm) / fmag**2
+    r_perp = cross3(force_n, moment_nm) / fmag**2
     along = float((r_perp - geometry.clamp_point_m) @ geometry.beam_axis)
     length = 2.0 * (along + grip_length_m)
     if not (0.01 <= length <= 10.0) or not math.isfinite(length):

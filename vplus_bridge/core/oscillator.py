@@ -16,6 +16,7 @@ The derivation of the cosine adjustment is in ``docs/method.md``.
 
 from __future__ import annotations
 
+import cmath
 import math
 from collections.abc import Callable
 
@@ -158,3 +159,34 @@ def forced_state_matrix(
     else:
         values = np.vstack([np.asarray(f(nodes), dtype=float) for f in accel_basis])
     return np.asarray(kernel @ values.T, dtype=float)
+
+
+def harmonic_state_matrix(
+    alpha_per_s: float, omega_rad_s: float, duration_s: float, terms: int
+) -> FloatArray:
+    """:func:`forced_state_matrix` for the basis ``cos(nu_k s)``, ``sin(nu_k s)``, in closed form.
+
+    ``nu_k = 2 pi k / D`` for k = 1..terms; columns are the cosines, then the sines, shape
+    (2, 2 terms). With ``E(tau) = exp(lam tau)``, ``lam = -alpha + i omega``, the impulse
+    state is ``[Im E / omega, Re E - alpha / omega Im E]`` and, because ``exp(i nu_k D) = 1``,
+
+        int_0^D E(D - s) exp(+-i nu_k s) ds = (1 - exp(lam D)) / (+-i nu_k - lam)
+
+    (``D exp(lam D)`` at resonance, ``+-i nu_k = lam``).
+    """
+    a, w, D = alpha_per_s, omega_rad_s, duration_s
+    lam = complex(-a, w)
+    nu = 2.0 * math.pi * np.arange(1, terms + 1) / D
+    growth = cmath.exp(lam * D)
+    den = np.concatenate([1j * nu - lam, -1j * nu - lam])  # +nu_k, then -nu_k
+    near = np.abs(den) <= 1e-12 * (abs(lam) + nu[-1])
+    if near.any():
+        den[near] = 1.0
+        j = (1.0 - growth) / den
+        j[near] = D * growth
+    else:
+        j = (1.0 - growth) / den
+    j_p, j_m = j[:terms], j[terms:]
+    integral = np.concatenate([0.5 * (j_p + j_m), -0.5j * (j_p - j_m)])  # cos columns, sin columns
+    im, re = integral.imag, integral.real
+    return np.vstack([im / w, re - a / w * im])

@@ -24,6 +24,7 @@ from vplus_bridge.core.geometry import (
     Geometry,
     SensedWorkpiece,
     check_wrench,
+    cross3,
     estimate_deflection_axis,
     scalar_signal,
     workpiece_from_static,
@@ -320,7 +321,7 @@ def plan(
             f"more than the limit {pos_max:g}: is the oscillation or the workpiece right?",
         )
     b = geometry.beam_axis
-    axis = d if kind == "translation" else np.cross(b, d)
+    axis = d if kind == "translation" else cross3(b, d)
     t_traj = sample_times(prof.start_s, prof.end_s, cycle_s)
     amplitude = abs(prof.cosine_amplitude) if prof.kind == "cosine" else peak_pos
     return Plan(

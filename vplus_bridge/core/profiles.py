@@ -27,8 +27,7 @@ from vplus_bridge.core.errors import DampingError
 from vplus_bridge.core.oscillator import (
     cosine_amplitude_for_state,
     cosine_start_times,
-    forced_state_matrix,
-    quadrature_nodes,
+    harmonic_state_matrix,
     transition_matrix,
 )
 from vplus_bridge.core.sinusoid import DampedSinusoid
@@ -77,26 +76,29 @@ class MotionProfile:
         nu = np.asarray(2.0 * math.pi * np.arange(1, K + 1) / self.duration_s, dtype=float)
         return nu, c[:K], c[K:]
 
-    def _derivatives(self, t_s: ArrayLike, orders: tuple[int, ...]) -> list[FloatArray]:
-        """``u`` (order 0), ``u'`` (1) and/or ``u''`` (2) at the given times."""
-        tau = np.atleast_1d(self._tau(t_s))
-        inside = np.atleast_1d(self._inside(t_s))
+    def _series(self, tau: FloatArray, orders: tuple[int, ...]) -> list[FloatArray]:
+        """``u``, ``u'`` and/or ``u''`` at times ``tau`` (s from the start, within the motion)."""
         if self.kind == "cosine":
             w, X = self.omega_rad_s, self.cosine_amplitude
             c, s = np.cos(w * tau), np.sin(w * tau)
             table = {0: lambda: X * (c - 1.0), 1: lambda: -X * w * s, 2: lambda: -X * w * w * c}
         else:
             nu, a, b = self._harmonic_arrays()
-            ph = np.outer(tau, nu)
-            c, s = np.cos(ph), np.sin(ph)
+            c, s = _harmonics(tau, float(nu[0]), nu.size)  # (K, n)
+            a1, a2, b1, b2 = a / nu, a / nu**2, b / nu, b / nu**2
             table = {
-                0: lambda: (1.0 - c) @ (a / nu**2) + (tau[:, None] - s / nu) @ (b / nu),
-                1: lambda: s @ (a / nu) + (1.0 - c) @ (b / nu),
-                2: lambda: c @ a + s @ b,
+                0: lambda: float(a2.sum()) - a2 @ c + tau * float(b1.sum()) - b2 @ s,
+                1: lambda: a1 @ s + float(b1.sum()) - b1 @ c,
+                2: lambda: a @ c + b @ s,
             }
+        return [table[order]() for order in orders]
+
+    def _derivatives(self, t_s: ArrayLike, orders: tuple[int, ...]) -> list[FloatArray]:
+        """``u`` (order 0), ``u'`` (1) and/or ``u''`` (2) at the given times."""
+        tau = np.atleast_1d(self._tau(t_s))
+        inside = np.atleast_1d(self._inside(t_s))
         out = []
-        for order in orders:
-            v = table[order]()
+        for order, v in zip(orders, self._series(tau, orders), strict=True):
             if order:
                 v = np.where(inside, v, 0.0)
             out.append(np.asarray(v, dtype=float).reshape(np.shape(t_s)))
@@ -116,9 +118,22 @@ class MotionProfile:
 
     def peaks(self) -> tuple[float, float, float]:
         """``(max |u|, max |u'|, max |u''|)`` over the motion."""
-        t = np.linspace(self.start_s, self.end_s, PEAK_GRID)
-        u, v, a = (float(np.max(np.abs(x))) for x in self._derivatives(t, (0, 1, 2)))
+        tau = np.linspace(0.0, self.duration_s, PEAK_GRID)
+        u, v, a = (float(np.max(np.abs(x))) for x in self._series(tau, (0, 1, 2)))
         return u, v, a
+
+
+def _harmonics(tau: FloatArray, nu_1: float, terms: int) -> tuple[FloatArray, FloatArray]:
+    """``cos(k nu_1 tau)`` and ``sin(k nu_1 tau)`` for k = 1..terms, shape (terms, len(tau)).
+
+    Powers of ``exp(i nu_1 tau)`` by repeated multiplication: one complex exponential per time
+    instead of ``terms`` cosines and sines (rounding grows like ``terms * 1e-16``).
+    """
+    z = np.empty((terms, tau.size), dtype=complex)
+    z[0] = np.exp(1j * nu_1 * tau)
+    for k in range(1, terms):
+        np.multiply(z[k - 1], z[0], out=z[k])
+    return z.real, z.imag
 
 
 def design_cosine(
@@ -166,12 +181,9 @@ def design_smooth(
     D = duration_s
     if mode2 is not None:
         terms = max(terms, MODE2_CANCEL_TERMS)
-    quad = quadrature_nodes(D)
     ks = np.arange(1, terms + 1, dtype=float)
-    ph = np.outer(2.0 * math.pi * ks / D, quad[0])
-    basis = np.vstack([np.cos(ph), np.sin(ph)])  # smooth_basis at the quadrature nodes
     zeros = np.zeros(terms)
-    g1 = forced_state_matrix(a, w, D, basis, quad)
+    g1 = harmonic_state_matrix(a, w, D, terms)
     target = transition_matrix(a, w, D) @ oscillation.state(start_s) / gamma
     s1 = 1.0 / max(float(np.linalg.norm(g1)), 1e-300)
     rows = [
@@ -181,7 +193,7 @@ def design_smooth(
     ]
     rhs = [target * s1, np.zeros(2)]
     if omega2_rad_s > 0:
-        g2 = forced_state_matrix(alpha2_per_s, omega2_rad_s, D, basis, quad)
+        g2 = harmonic_state_matrix(alpha2_per_s, omega2_rad_s, D, terms)
         s2 = 1.0 / max(float(np.linalg.norm(g2)), 1e-300)
         if mode2 is not None:
             q2, gamma2 = mode2
@@ -191,8 +203,8 @@ def design_smooth(
         else:
             dw = 1e-4 * omega2_rad_s
             dg2 = (
-                forced_state_matrix(alpha2_per_s, omega2_rad_s + dw, D, basis, quad)
-                - forced_state_matrix(alpha2_per_s, omega2_rad_s - dw, D, basis, quad)
+                harmonic_state_matrix(alpha2_per_s, omega2_rad_s + dw, D, terms)
+                - harmonic_state_matrix(alpha2_per_s, omega2_rad_s - dw, D, terms)
             ) * (omega2_rad_s / (2.0 * dw))
             rows += [g2 * s2, dg2 * s2 * MODE2_ROBUSTNESS]
             rhs += [np.zeros(2), np.zeros(2)]

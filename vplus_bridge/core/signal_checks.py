@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -78,12 +80,12 @@ def _median_run(v: FloatArray, tol: float) -> int:
 
 def noise_sigma(v: FloatArray) -> float:
     """Robust white-noise estimate from fourth differences (insensitive to a smooth signal)."""
-    d4 = np.diff(v, 4)
-    if d4.size == 0:
+    if v.size < 5:
         return 0.0
+    d4 = np.abs(v[4:] - 4.0 * v[3:-1] + 6.0 * v[2:-2] - 4.0 * v[1:-3] + v[:-4])
     # Var of a 4th difference of white noise is 70 sigma^2; its median is 0, and
     # 1.4826 * median(|x|) -> sigma for a Gaussian.
-    return float(1.4826 * np.median(np.abs(d4)) / np.sqrt(70.0))
+    return float(1.4826 * np.median(d4) / math.sqrt(70.0))
 
 
 #: A trend in the residual larger than this fraction of the oscillation means the estimate is
@@ -97,12 +99,14 @@ def check_no_slower_component(
 ) -> None:
     """Refuse when the residual of an estimate holds a trend (a slower oscillation)."""
     span = float(tau[-1] - tau[0]) or 1.0
-    x = 2.0 * (tau - tau[0]) / span - 1.0
-    basis = np.vstack([np.ones_like(x), x, 1.5 * x * x - 0.5])  # (3, n)
+    x = (2.0 / span) * (tau - tau[0]) - 1.0
+    p2 = 1.5 * x * x - 0.5
+    basis = np.empty((3, x.size))
+    basis[0], basis[1], basis[2] = 1.0, x, p2  # Legendre P0..P2 on [-1, 1]
     coef = np.linalg.solve(basis @ basis.T, basis @ resid)  # normal equations: 3 x 3
-    trend = coef[1:] @ basis[1:]
+    trend = coef[1] * x + coef[2] * p2
     peak = float(np.max(np.abs(trend)))
-    noise = float(np.std(resid - coef @ basis))
+    noise = float(np.std(resid - coef[0] - trend))
     if peak > SLOW_TREND_FRACTION * amplitude and peak > 5.0 * noise / np.sqrt(max(tau.size / 3.0, 1.0)):
         raise DampingError(
             field,
