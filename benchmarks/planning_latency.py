@@ -1,6 +1,6 @@
 """In-process planning latency: a 2 s window at 1 kHz from the FE steel strip, JR3-like delay.
 
-    python benchmarks/planning_latency.py [--calls 300]
+    python benchmarks/planning_latency.py [--calls 1000]
 
 Writes benchmarks/results/planning_latency.json (median and p99 per estimator and profile).
 Target (issue "Damping core"): p99 <= 2 ms on the project machine for the default plan.
@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import platform
 import time
 from pathlib import Path
@@ -55,7 +54,7 @@ def steel_window(
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--calls", type=int, default=300)
+    ap.add_argument("--calls", type=int, default=1000)
     args = ap.parse_args()
     t, w = steel_window()
     # The extrema method needs the second mode filtered out (the seed used JR3 filter 4).
@@ -93,17 +92,18 @@ def main() -> None:
             }
             print(f"{key:16s} median {results[key]['median_ms']:.3f} ms  p99 {results[key]['p99_ms']:.3f} ms")
     out["results"] = results
-    # The machine's own jitter: a fixed numpy workload of ~0.3 ms timed the same way.
-    a = np.random.default_rng(0).random((300, 300))
+    # The machine's own jitter: a fixed single-threaded numpy workload of about the plan's
+    # duration (element-wise transcendental functions, no BLAS threads), timed the same way.
+    x = np.linspace(0.0, 1.0, 2000)
     base = []
     for _ in range(2000):
         t0 = time.perf_counter()
-        for _ in range(8):
-            a @ a[:, :10]
+        for _ in range(25):
+            np.cos(np.exp(x) * 3.0)
         base.append(time.perf_counter() - t0)
     b = np.array(base) * 1e3
     out["jitter_baseline"] = {
-        "workload": "8 x (300x300 @ 300x10) matmul",
+        "workload": "25 x cos(exp(x) * 3) on 2000 samples (single-threaded)",
         "median_ms": float(np.median(b)),
         "p99_ms": float(np.percentile(b, 99)),
         "p99_over_median": float(np.percentile(b, 99) / np.median(b)),
@@ -112,7 +112,6 @@ def main() -> None:
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "planning_latency.json").write_text(json.dumps(out, indent=2) + "\n")
     print(f"wrote {RESULTS / 'planning_latency.json'}")
-    _ = math
 
 
 if __name__ == "__main__":

@@ -2,7 +2,9 @@
 
     python -m benchmarks.speed [--requests 300] [--clients 8] [--streams 30]
 
-- POST /v1/plans with a 2 s window at 1 kHz (2000 samples, JSON): median and p99 latency;
+- POST /v1/plans with a 2 s window at 1 kHz (2000 samples, JSON): median and p99 latency, at
+  the client and inside the server (its ``Server-Timing`` header); the same window as
+  ``f64le-base64`` data for comparison;
 - throughput with 8 concurrent clients (each its own connection);
 - WS /v1/streams: latency from sending the triggering chunk to receiving the plan message
   (client side), and the server's own processing latency (``latency_ms``).
@@ -12,6 +14,7 @@ Writes benchmarks/results/speed.json. Targets: POST p99 <= 10 ms; stream p99 <= 
 from __future__ import annotations
 
 import argparse
+import base64
 import json
 import sys
 import tempfile
@@ -36,6 +39,38 @@ def _body(t: np.ndarray, w: np.ndarray) -> dict:
         "geometry": {"beam_axis": [0, 0, 1], "deflection_axis": [1, 0, 0], "clamp_point_m": [0, 0, 0]},
         "sensor_filter": {"kind": "delay", "delay_s": 0.128},
     }
+
+
+def _body_base64(t: np.ndarray, w: np.ndarray) -> dict:
+    body = _body(t, w)
+    body["wrench"] = {
+        "t0_s": float(t[0]),
+        "sample_rate_hz": 1000.0,
+        "encoding": "f64le-base64",
+        "data": base64.b64encode(np.ascontiguousarray(w, dtype="<f8").tobytes()).decode(),
+    }
+    return body
+
+
+def _server_ms(r: httpx.Response) -> float:
+    return float(r.headers["server-timing"].split("dur=")[1])
+
+
+def _post_series(c: httpx.Client, payload: bytes, n: int, label: str) -> dict[str, dict[str, float]]:
+    headers = {"content-type": "application/json"}
+    for _ in range(20):
+        assert c.post("/v1/plans", content=payload, headers=headers).status_code == 201
+    ms, server = [], []
+    for i in range(n):
+        t0 = time.perf_counter()
+        r = c.post("/v1/plans", content=payload, headers=headers)
+        ms.append((time.perf_counter() - t0) * 1e3)
+        assert r.status_code == 201
+        server.append(_server_ms(r))
+        if i % 50 == 0:
+            print(f"\r{label} {i}/{n}", end="", file=sys.stderr)
+    print(file=sys.stderr)
+    return {"client": _stats(ms), "server": _stats(server)}
 
 
 def _stats(ms: list[float]) -> dict[str, float]:
@@ -67,18 +102,11 @@ def main() -> None:
         port = int(url.rsplit(":", 1)[1])
         headers = {"content-type": "application/json"}
         with httpx.Client(base_url=url, timeout=30) as c:
-            for _ in range(20):
-                assert c.post("/v1/plans", content=payload, headers=headers).status_code == 201
-            ms = []
-            for i in range(args.requests):
-                t0 = time.perf_counter()
-                r = c.post("/v1/plans", content=payload, headers=headers)
-                ms.append((time.perf_counter() - t0) * 1e3)
-                assert r.status_code == 201
-                if i % 50 == 0:
-                    print(f"\rPOST {i}/{args.requests}", end="", file=sys.stderr)
-        print(file=sys.stderr)
-        out["post"] = _stats(ms)
+            post = _post_series(c, payload, args.requests, "POST")
+            b64 = json.dumps(_body_base64(t, w)).encode()
+            post_b64 = _post_series(c, b64, args.requests, "POST base64")
+        out["post"] = {**post["client"], "server": post["server"]}
+        out["post_base64"] = {**post_b64["client"], "server": post_b64["server"]}
 
         errors: list[str] = []
 

@@ -15,6 +15,7 @@ from vplus_bridge.api import errors
 from vplus_bridge.api.deps import require_token
 from vplus_bridge.api.limits import BodySizeLimit
 from vplus_bridge.api.routers import cells, health, plans, streams
+from vplus_bridge.api.timing import ServerTiming
 from vplus_bridge.settings import Settings, get_settings
 from vplus_bridge.storage import PlanStore
 
@@ -42,6 +43,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # which otherwise put tens of milliseconds on a request now and then.
         gc.freeze()
         yield
+        app.state.store.checkpoint()  # the store outlives a lifespan (tests rerun it)
 
     app = FastAPI(
         title="vplus-bridge",
@@ -61,4 +63,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(v1)
     app.include_router(streams.router)  # authenticates in its handshake
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    app.add_middleware(ServerTiming)
     return app

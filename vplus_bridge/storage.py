@@ -2,6 +2,10 @@
 
 A plan is written in one transaction (request, response and program text together), so a
 crash or a failed request never leaves half a plan behind.
+
+Checkpoints (copying the write-ahead log back into the database file, with an fsync) run in a
+background thread on their own connection, not in whichever request happens to fill the log:
+SQLite's automatic checkpoint put 5-12 ms on one write in about 150 here.
 """
 
 from __future__ import annotations
@@ -32,20 +36,73 @@ CREATE TABLE IF NOT EXISTS cells (
 """
 
 
-class PlanStore:
-    """Thread-safe store of plans on one SQLite connection (WAL), serialised by a lock."""
+#: The checkpoint thread looks at the log this often (s) and checkpoints it after writes.
+CHECKPOINT_INTERVAL_S = 1.0
 
-    def __init__(self, path: Path | str) -> None:
+
+class PlanStore:
+    """Thread-safe store of plans on one SQLite connection (WAL), serialised by a lock.
+
+    A context manager: :meth:`close` stops the checkpoint thread, checkpoints the log and
+    closes the connection.
+    """
+
+    def __init__(self, path: Path | str, checkpoint_interval_s: float = CHECKPOINT_INTERVAL_S) -> None:
         self.path = str(path)
         self._lock = threading.Lock()
         self._con = sqlite3.connect(self.path, timeout=30.0, isolation_level=None, check_same_thread=False)
         self._con.execute("PRAGMA journal_mode=WAL")
         self._con.execute("PRAGMA busy_timeout=30000")
         self._con.execute("PRAGMA synchronous=NORMAL")
+        self._con.execute("PRAGMA wal_autocheckpoint=0")  # the checkpoint thread does it
         self._con.executescript(SCHEMA)
+        self._interval_s = checkpoint_interval_s
+        self._written = threading.Event()
+        self._stop = threading.Event()
+        self._checkpointer: threading.Thread | None = None
+        self._closed = False
+
+    def _checkpoint_loop(self, stop: threading.Event) -> None:
+        con = sqlite3.connect(self.path, timeout=30.0, isolation_level=None, check_same_thread=False)
+        try:
+            while not stop.wait(self._interval_s):
+                if self._written.is_set():
+                    self._written.clear()
+                    con.execute("PRAGMA wal_checkpoint(PASSIVE)")
+        finally:
+            con.close()
+
+    def _after_write(self) -> None:
+        """Called with the lock held after a commit."""
+        self._written.set()
+        if self._checkpointer is None:
+            self._checkpointer = threading.Thread(
+                target=self._checkpoint_loop, args=(self._stop,), name="plan-store-checkpoint", daemon=True
+            )
+            self._checkpointer.start()
+
+    def checkpoint(self) -> None:
+        """Stop the checkpoint thread and checkpoint the whole log now (the app's shutdown).
+
+        The store stays usable: the next write starts the thread again.
+        """
+        with self._lock:
+            thread, self._checkpointer = self._checkpointer, None
+            stop, self._stop = self._stop, threading.Event()
+        stop.set()
+        if thread is not None:
+            thread.join(timeout=30.0)
+        with self._lock:
+            if not self._closed:
+                self._con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
 
     def close(self) -> None:
+        """Checkpoint and close the connection (idempotent)."""
+        self.checkpoint()
         with self._lock:
+            if self._closed:
+                return
+            self._closed = True
             self._con.close()
 
     def __enter__(self) -> PlanStore:
@@ -64,6 +121,7 @@ class PlanStore:
             except BaseException:
                 self._con.execute("ROLLBACK")
                 raise
+            self._after_write()
 
     def _one(self, sql: str, args: tuple[Any, ...]) -> Any:
         with self._lock:

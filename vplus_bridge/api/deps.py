@@ -11,11 +11,12 @@ from vplus_bridge.settings import Settings
 from vplus_bridge.storage import PlanStore
 
 
-def get_app_settings(request: Request) -> Settings:
+# async: FastAPI runs plain-def dependencies in its thread pool, a hop each for a lookup
+async def get_app_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_store(request: Request) -> PlanStore:
+async def get_store(request: Request) -> PlanStore:
     return request.app.state.store
 
 
@@ -32,7 +33,7 @@ def token_ok(settings: Settings, authorization: str | None) -> bool:
     return hmac.compare_digest(given, expected)
 
 
-def require_token(request: Request, settings: SettingsDep) -> None:
+async def require_token(request: Request, settings: SettingsDep) -> None:
     if not token_ok(settings, request.headers.get("authorization")):
         raise HTTPException(
             status.HTTP_401_UNAUTHORIZED,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import itertools
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -51,12 +52,11 @@ class WrenchIn(Strict):
     @field_validator("samples")
     @classmethod
     def _six_wide(cls, v: list[list[float]] | None) -> list[list[float]] | None:
-        if v is not None:
-            for i, row in enumerate(v):
-                if len(row) != 6:
-                    raise ValueError(
-                        f"each sample must be [fx, fy, fz, mx, my, mz]; sample {i} has {len(row)} values"
-                    )
+        if v is not None and set(map(len, v)) - {6}:  # C-speed check, then find the first bad row
+            i, row = next((i, row) for i, row in enumerate(v) if len(row) != 6)
+            raise ValueError(
+                f"each sample must be [fx, fy, fz, mx, my, mz]; sample {i} has {len(row)} values"
+            )
         return v
 
     @model_validator(mode="after")
@@ -89,8 +89,9 @@ class WrenchIn(Strict):
             if len(raw) % 48:
                 raise ValueError(f"data holds {len(raw)} bytes, not a whole number of 6 x float64 rows")
             w = np.frombuffer(raw, dtype="<f8").reshape(-1, 6).astype(float)
-        elif self.samples is not None:
-            w = np.asarray(self.samples, dtype=float).reshape(-1, 6)
+        elif self.samples is not None:  # rows are six wide (validated): one flat pass
+            flat = itertools.chain.from_iterable(self.samples)
+            w = np.fromiter(flat, dtype=float, count=6 * len(self.samples)).reshape(-1, 6)
         else:
             raise ValueError("no samples")
         if self.t_s is not None:

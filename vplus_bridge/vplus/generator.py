@@ -40,7 +40,7 @@ class ProgramHeader:
 def _f(x: float, digits: int = 4) -> str:
     """Fixed-point text; never "-0.0000"."""
     s = f"{x:.{digits}f}"
-    return s[1:] if s.startswith("-") and float(s) == 0.0 else s
+    return s[1:] if s[0] == "-" and not s.strip("-0.") else s
 
 
 def _header(name: str, header: ProgramHeader) -> list[str]:
@@ -133,8 +133,8 @@ def joint_program(
         "    END",
         "    ; joint setpoints (deg), one per trajectory cycle",
     ]
-    for i, q in enumerate(joints_deg[1:], start=1):
-        lines.append(f"    SET #pt[{i}] = #PPOINT({', '.join(_f(float(v)) for v in q)})")
+    for i, q in enumerate(joints_deg[1:].tolist(), start=1):
+        lines.append(f"    SET #pt[{i}] = #PPOINT({', '.join(map(_f, q))})")
     lines += _motion_block(name, n, segment_durations(t_s), "MOVE", "#pt")
     return "\r\n".join(lines) + "\r\n"
 
@@ -160,9 +160,8 @@ def cartesian_program(
         "    ; no robot model: offsets in the tool frame, which must be the sensor frame (TOOL)",
         "    HERE start",
     ]
-    for i, v in enumerate(values[1:], start=1):
-        x, y, z, yaw, pitch, roll = tool_offset(kind, axis_sensor, clamp_point_m, float(v))
-        args = ", ".join(_f(a) for a in (x, y, z, yaw, pitch, roll))
+    for i, v in enumerate(values[1:].tolist(), start=1):
+        args = ", ".join(map(_f, tool_offset(kind, axis_sensor, clamp_point_m, v)))
         lines.append(f"    SET pt[{i}] = start:TRANS({args})")
     lines += _motion_block(name, n, segment_durations(t_s), "MOVES", "pt")
     return "\r\n".join(lines) + "\r\n"
@@ -171,8 +170,8 @@ def cartesian_program(
 def tool_offset(kind: str, axis: FloatArray, clamp_m: FloatArray, value: float) -> tuple[float, ...]:
     """Tool-frame offset (mm, deg: x, y, z, yaw, pitch, roll Z-Y-Z') for one motion value."""
     if kind == "translation":
-        p = axis * value * 1000.0
-        return (float(p[0]), float(p[1]), float(p[2]), 0.0, 0.0, 0.0)
+        mm = value * 1000.0
+        return (float(axis[0]) * mm, float(axis[1]) * mm, float(axis[2]) * mm, 0.0, 0.0, 0.0)
     R = rot_axis(axis, value)
     T = transform(np.eye(3), clamp_m) @ transform(R, [0, 0, 0]) @ transform(np.eye(3), -clamp_m)
     yaw, pitch, roll = zyz_euler(T[:3, :3])

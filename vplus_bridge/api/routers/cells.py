@@ -9,6 +9,7 @@ from fastapi import APIRouter, HTTPException, Path, Response, status
 from fastapi.concurrency import run_in_threadpool
 
 from vplus_bridge.api.deps import SettingsDep, StoreDep
+from vplus_bridge.api.fastjson import FastJSONRoute
 from vplus_bridge.api.schemas import CellConfig, DampOverrides
 from vplus_bridge.cell.client import ControllerError, EmulatorClient
 from vplus_bridge.cell.skill import run_skill
@@ -18,7 +19,7 @@ from vplus_bridge.settings import Settings
 from vplus_bridge.storage import PlanStore
 from vplus_bridge.vplus.names import check_name
 
-router = APIRouter(prefix="/v1/cells", tags=["cells"])
+router = APIRouter(prefix="/v1/cells", tags=["cells"], route_class=FastJSONRoute)
 CellId = Path(pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 
 

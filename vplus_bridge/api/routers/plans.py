@@ -9,17 +9,25 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
 
 from vplus_bridge.api.deps import SettingsDep, StoreDep
+from vplus_bridge.api.fastjson import FastJSONRoute
 from vplus_bridge.api.schemas import PlanList, PlanRequest, PlanResponse
 from vplus_bridge.service import make_plan, store_plan
+from vplus_bridge.settings import Settings
+from vplus_bridge.storage import PlanStore
 
-router = APIRouter(prefix="/v1/plans", tags=["plans"])
+router = APIRouter(prefix="/v1/plans", tags=["plans"], route_class=FastJSONRoute)
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=PlanResponse)
 async def create_plan(req: PlanRequest, settings: SettingsDep, store: StoreDep) -> dict[str, Any]:
     """Estimate the oscillation in the wrench window and plan one adjustment motion."""
-    planned = await run_in_threadpool(make_plan, req, settings)
-    await run_in_threadpool(store_plan, store, planned, req)
+    return await run_in_threadpool(_plan_and_store, req, settings, store)
+
+
+def _plan_and_store(req: PlanRequest, settings: Settings, store: PlanStore) -> dict[str, Any]:
+    """One worker-thread hop for the whole request: plan, program, setpoints, storage."""
+    planned = make_plan(req, settings)
+    store_plan(store, planned, req)
     return planned.response
 
 

@@ -35,7 +35,7 @@ from vplus_bridge.core.estimate import SignalEstimate
 from vplus_bridge.core.extrema import estimate_extrema
 from vplus_bridge.core.fit import estimate_fit
 from vplus_bridge.core.geometry import Geometry, estimate_deflection_axis, scalar_signal
-from vplus_bridge.service import plan_from_arrays, store_plan
+from vplus_bridge.service import PlannedProgram, plan_from_arrays, store_plan
 from vplus_bridge.settings import Settings
 from vplus_bridge.storage import PlanStore
 from vplus_bridge.vplus.names import check_name
@@ -148,6 +148,18 @@ def readiness(
     return None, f"fit: {periods:.2f} periods, frequency +-{100 * rel:.2f} %", float("nan")
 
 
+def _plan_when_ready(
+    req: PlanRequest, t: np.ndarray, w: np.ndarray, settings: Settings, store: PlanStore
+) -> tuple[PlannedProgram | None, str, float]:
+    """One worker-thread hop per chunk: the readiness check and, once ready, plan and storage."""
+    ready, status, trigger = readiness(req, t, w)
+    if ready is None:
+        return None, status, trigger
+    planned = plan_from_arrays(req, t, w, settings, ready)
+    store_plan(store, planned, req)
+    return planned, status, trigger
+
+
 async def _send_error(ws: WebSocket, field: str, reason: str, code: int) -> None:
     try:
         await ws.send_json({"type": "error", "field": field, "reason": reason})
@@ -203,8 +215,14 @@ async def stream(ws: WebSocket) -> None:
                 await ws.send_json({"type": "progress", "samples": int(t.size), "status": "collecting"})
                 continue
             window_s = float(t[-1] - t[0])
-            ready, status, trigger = await run_in_threadpool(readiness, req, t, w)
-            if ready is None:
+            try:
+                planned, status, trigger = await run_in_threadpool(
+                    _plan_when_ready, req, t, w, settings, store
+                )
+            except DampingError as err:
+                await _send_error(ws, err.field, err.reason, 1003)
+                return
+            if planned is None:
                 if window_s > settings.stream_max_s:
                     await _send_error(
                         ws, "chunk", f"no reliable estimate after {window_s:.1f} s: {status}", 1003
@@ -214,12 +232,6 @@ async def stream(ws: WebSocket) -> None:
                     {"type": "progress", "samples": int(t.size), "window_s": window_s, "status": status}
                 )
                 continue
-            try:
-                planned = await run_in_threadpool(plan_from_arrays, req, t, w, settings, ready)
-            except DampingError as err:
-                await _send_error(ws, err.field, err.reason, 1003)
-                return
-            await run_in_threadpool(store_plan, store, planned, req)
             body: dict[str, Any] = {"type": "plan", **planned.response}
             body["trigger_time_s"] = trigger
             body["latency_ms"] = (time.perf_counter() - received) * 1e3
