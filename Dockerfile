@@ -17,7 +17,11 @@ COPY --from=build /opt/venv /opt/venv
 WORKDIR /app
 COPY tests ./tests
 COPY pyproject.toml ./
-RUN mkdir -p /data && chown app:app /data /app
+# The core's numba kernels are compiled once here, into a cache the app user can read.
+ENV NUMBA_CACHE_DIR=/opt/numba-cache
+RUN mkdir -p /data /opt/numba-cache \
+ && /opt/venv/bin/python -c "from vplus_bridge.core.planner import warm_up; warm_up()" \
+ && chown -R app:app /data /app /opt/numba-cache
 USER app
 ENV PATH=/opt/venv/bin:$PATH PYTHONUNBUFFERED=1 VPLUS_BRIDGE_DATABASE_PATH=/data/vplus-bridge.sqlite3
 EXPOSE 8000 8100

@@ -1,6 +1,6 @@
 """Latency of the bridge over real HTTP on 127.0.0.1 (uvicorn, one worker).
 
-    python -m benchmarks.speed [--requests 300] [--clients 8] [--streams 30]
+    python -m benchmarks.speed [--requests 1000] [--clients 8] [--streams 100]
 
 - POST /v1/plans with a 2 s window at 1 kHz (2000 samples, JSON): median and p99 latency, at
   the client and inside the server (its ``Server-Timing`` header); the same window as
@@ -85,10 +85,10 @@ def _stats(ms: list[float]) -> dict[str, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--requests", type=int, default=300)
+    ap.add_argument("--requests", type=int, default=1000)
     ap.add_argument("--clients", type=int, default=8)
     ap.add_argument("--per-client", type=int, default=40)
-    ap.add_argument("--streams", type=int, default=30)
+    ap.add_argument("--streams", type=int, default=100)
     args = ap.parse_args()
     t, w = steel_window()
     payload = json.dumps(_body(t, w)).encode()

@@ -51,6 +51,29 @@ def test_smooth_profile_is_rest_to_rest_and_nulls_both_modes() -> None:
         assert math.hypot(smooth_e[0], smooth_e[1] / w2) < 0.2 * math.hypot(cos_e[0], cos_e[1] / w2)
 
 
+SERIES_TOL = 1e-10  # of the peak value: the compiled series against quadrature of u''
+
+
+def test_smooth_position_and_velocity_are_the_integrals_of_its_acceleration() -> None:
+    osc = DampedSinusoid(A1, W1, 0.04, -0.01, 0.0)
+    mode2 = (DampedSinusoid(6 * A1, W2, 0.002, 0.001, 0.0), 0.4)
+    prof = design_smooth(osc, 1.0, 0.2, 2 * math.pi / W1, W2, 6 * A1, mode2=mode2)
+    assert len(prof.coefficients) == 16  # the 8-harmonic design
+    t = np.linspace(prof.start_s, prof.end_s, 41)
+
+    def rhs(_t, s):
+        return [s[1], float(prof.acceleration(_t))]
+
+    sol = solve_ivp(rhs, (prof.start_s, prof.end_s), [0.0, 0.0], t_eval=t, **INTEGRATOR)
+    u_peak, v_peak, _ = prof.peaks()
+    assert prof.position(t) == pytest.approx(sol.y[0], abs=SERIES_TOL * u_peak)
+    assert prof.velocity(t) == pytest.approx(sol.y[1], abs=SERIES_TOL * v_peak)
+    # the peaks are the grid maxima of the same series
+    dense = np.linspace(prof.start_s, prof.end_s, 4001)
+    assert u_peak == pytest.approx(float(np.max(np.abs(prof.position(dense)))), rel=1e-4)
+    assert v_peak == pytest.approx(float(np.max(np.abs(prof.velocity(dense)))), rel=1e-4)
+
+
 def _window(amplitude_nm: float = 0.02, f_hz: float = 1.7, seconds: float = 1.2):
     t = 20.0 + np.arange(int(seconds * 1000)) * 1e-3
     w = 2 * math.pi * f_hz

@@ -9,6 +9,7 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 
 from fastapi import APIRouter, Depends, FastAPI
+from fastapi.concurrency import run_in_threadpool
 
 from vplus_bridge import __version__
 from vplus_bridge.api import errors
@@ -41,6 +42,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         # Start-up objects never become garbage: keep them out of the collector's full scans,
         # which otherwise put tens of milliseconds on a request now and then.
+        from vplus_bridge.core.planner import warm_up
+
+        await run_in_threadpool(warm_up)  # the numba kernels, before the first request
         gc.freeze()
         yield
         app.state.store.checkpoint()  # the store outlives a lifespan (tests rerun it)

@@ -8,7 +8,8 @@ Model, with ``tau = t - t_ref`` and ``t_ref`` the last sample time:
 A uniformly sampled window is first reduced to block means (:mod:`vplus_bridge.core.blocks`:
 exact for this model, nearly lossless in precision, ten times fewer points). Start values come
 from a variable-projection grid search (the linear parameters are solved exactly for each trial
-frequency); the model is then refined by Levenberg-Marquardt with an analytic Jacobian. A
+frequency); the model is then refined by Levenberg-Marquardt with the analytic Jacobian
+(compiled: :mod:`vplus_bridge.core.fit_kernels`). A
 second, faster component (the strip's second bending mode) is added when the residual's
 periodogram shows one. The residual, R^2 and SNR are reported on every original sample.
 """
@@ -19,11 +20,11 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg.lapack import dposv
 
 from vplus_bridge.core.blocks import Blocks, block_size, dominant_frequency_hz, reduce, uniform_step
 from vplus_bridge.core.errors import DampingError
 from vplus_bridge.core.estimate import SecondMode, SignalEstimate
+from vplus_bridge.core.fit_kernels import levenberg_marquardt, projection_grid
 from vplus_bridge.core.signal_checks import (
     as_series,
     check_no_slower_component,
@@ -64,8 +65,7 @@ def _grid_search(
     """Best undamped frequency on a log grid: ``(omega, rss, linear coefficients)``.
 
     Variable projection: for each trial frequency the linear coefficients (offset, cos, sin)
-    are solved exactly; the offset is projected out by centring, which leaves a 2x2 system
-    solved in closed form. ``fine``: steps of a quarter cycle over the window at the top
+    are solved exactly (compiled: :func:`vplus_bridge.core.fit_kernels.projection_grid`). ``fine``: steps of a quarter cycle over the window at the top
     frequency (a fast mode completes many cycles: a coarse grid would dephase it and miss it).
     """
     step = max(1, -(-tau.size // GRID_SAMPLES))  # ceil
@@ -79,19 +79,10 @@ def _grid_search(
             np.clip(GRID_POINTS_PER_DECADE * math.log10(omega_hi / omega_lo), 8, 4 * GRID_POINTS_PER_DECADE)
         )
     omegas = np.exp(np.linspace(math.log(omega_lo), math.log(omega_hi), points))
-    ph = np.outer(omegas, tg)
-    C, S = np.cos(ph), np.sin(ph)
-    y0 = yg
-    if with_offset:
-        c_mean, s_mean, y_mean = C.mean(axis=1), S.mean(axis=1), float(yg.mean())
-        C -= c_mean[:, None]
-        S -= s_mean[:, None]
-        y0 = yg - y_mean
-    cc, ss, cs = np.einsum("gn,gn->g", C, C), np.einsum("gn,gn->g", S, S), np.einsum("gn,gn->g", C, S)
-    yc, ys = C @ y0, S @ y0
-    det = cc * ss - cs * cs + 1e-12 * (cc + ss) ** 2
-    ca, cb = (ss * yc - cs * ys) / det, (cc * ys - cs * yc) / det
-    rss = float(y0 @ y0) - (ca * yc + cb * ys)
+    tg, yg = np.ascontiguousarray(tg, dtype=float), np.ascontiguousarray(yg, dtype=float)
+    rss, ca, cb, c_mean, s_mean = projection_grid(
+        tg, yg, omegas, bool(with_offset), uniform_step(tg) is not None
+    )
     best = int(np.argmin(rss))
     om = float(omegas[best])
     if 0 < best < points - 1:
@@ -102,6 +93,7 @@ def _grid_search(
             om = float(omegas[best] * (omegas[1] / omegas[0]) ** shift)
     lin = np.array([ca[best], cb[best]])
     if with_offset:
+        y_mean = float(yg.mean())
         lin = np.array([y_mean - ca[best] * c_mean[best] - cb[best] * s_mean[best], ca[best], cb[best]])
     return om, float(rss[best]), lin
 
@@ -120,85 +112,23 @@ def _exponentials(s: NDArray[np.complex128], tau: FloatArray, step_s: float | No
     return np.cumprod(z, axis=1, out=z)
 
 
-def _model(p: FloatArray, tau: FloatArray, modes: int, step_s: float | None) -> tuple[FloatArray, FloatArray]:
-    """Model values and Jacobian for parameters ``[offset, (a, b, alpha, omega) * modes]``.
-
-    All modes at once: row ``1 + 4 m + j`` of the (parameters x samples) Jacobian is the
-    derivative by parameter ``j`` of mode ``m``; the transpose is returned.
-    """
-    q = p[1:].reshape(modes, 4)
-    a, b = q[:, 0:1], q[:, 1:2]
-    z = _exponentials(-q[:, 2] + 1j * q[:, 3], tau, step_s)  # env * (cos + i sin)
-    jac = np.empty((1 + 4 * modes, tau.size))
-    jac[0] = 1.0
-    ec, es = z.real, z.imag
-    osc = a * ec + b * es
-    jac[1::4], jac[2::4] = ec, es
-    jac[3::4] = -tau * osc
-    jac[4::4] = tau * (b * ec - a * es)
-    return p[0] + osc.sum(axis=0), jac.T
-
-
 def _refine(
-    p0: FloatArray,
-    tau: FloatArray,
-    y: FloatArray,
-    modes: int,
-    step_s: float | None,
-    max_iter: int = 50,
-    rel_tol: float = REL_TOL,
+    p0: FloatArray, tau: FloatArray, y: FloatArray, modes: int, max_iter: int = 50, rel_tol: float = REL_TOL
 ) -> tuple[FloatArray, FloatArray, int, FloatArray]:
-    """Levenberg-Marquardt with the analytic Jacobian and Marquardt's diagonal scaling.
+    """Levenberg-Marquardt from ``p0`` (:mod:`vplus_bridge.core.fit_kernels`).
 
-    Returns the parameters, the residual ``y - model``, the evaluations and the Jacobian. It
-    stops when a step gains, or the linearised model predicts it would gain, less than
-    ``rel_tol`` of the cost. Hand-written rather than ``scipy.optimize.least_squares`` because
-    the problem is tiny (<= 9 parameters) and the planner's latency budget is a few
-    milliseconds: the normal equations are 9x9 and the general solver's overhead dominated.
+    Returns the parameters, the residual ``y - model``, the evaluations and ``J^T J``.
     """
-    p = p0.astype(float)
-    model, jac = _model(p, tau, modes, step_s)
-    r = y - model
-    cost = float(r @ r)
-    lam = 1e-3
-    nfev = 1
-    diag_idx = np.diag_indices(p.size)
-    for _ in range(max_iter):
-        jtj = jac.T @ jac
-        g = jac.T @ r
-        diag = jtj[diag_idx].copy()
-        diag[diag == 0.0] = 1.0
-        improved = converged = False
-        while lam < 1e12:
-            a = jtj.copy()
-            a[diag_idx] += lam * diag
-            _, dp, info = dposv(a, g)  # Cholesky: the damped normal matrix is positive definite
-            if info != 0:
-                lam *= 10.0
-                continue
-            predicted = 2.0 * float(g @ dp) - float(dp @ jtj @ dp)
-            if 0.0 <= predicted <= rel_tol * cost:
-                converged = True  # not worth an evaluation
-                break
-            p_new = p + dp
-            m_new, j_new = _model(p_new, tau, modes, step_s)  # the caller silences overflow
-            r_new = y - m_new
-            c_new = float(r_new @ r_new)
-            nfev += 1
-            # a finite cost means finite model values, hence a finite Jacobian
-            if c_new <= cost and math.isfinite(c_new):
-                converged = (
-                    cost - c_new <= rel_tol * cost
-                    or float(np.max(np.abs(dp) / (np.abs(p_new) + 1e-12))) <= rel_tol
-                )
-                p, r, jac, cost = p_new, r_new, j_new, c_new
-                lam = max(lam / 10.0, 1e-12)
-                improved = True
-                break
-            lam *= 10.0
-        if converged or not improved:
-            break
-    return p, r, nfev, jac
+    # one layout and dtype for every call: numba compiles a new specialisation for any other
+    p, r, nfev, jtj = levenberg_marquardt(
+        np.ascontiguousarray(p0, dtype=float),
+        np.ascontiguousarray(tau, dtype=float),
+        np.ascontiguousarray(y, dtype=float),
+        int(modes),
+        int(max_iter),
+        float(rel_tol),
+    )
+    return p, r, int(nfev), jtj
 
 
 def _values(p: FloatArray, tau: FloatArray, modes: int, step_s: float | None) -> FloatArray:
@@ -293,13 +223,12 @@ def _estimate(t: FloatArray, y: FloatArray, field: str) -> SignalEstimate:
         blocks = reduce(tau, y, block_size(y.size, step, dominant_frequency_hz(y, step)), step)
     tau_b, y_b = blocks.tau_s, blocks.y
     dt_b = dt * blocks.size
-    step_b = None if step is None else step * blocks.size
     omega_hi_b = min(omega_hi, 2.0 * math.pi / (MIN_SAMPLES_PER_PERIOD * dt_b))
     omega0, _, lin = _grid_search(tau_b, y_b, omega_lo, max(omega_hi_b, 1.5 * omega_lo), True)
     # A fully converged one-mode fit: a rougher start for the two-mode fit loses short,
     # strongly damped windows to a wrong minimum.
     p1 = np.array([lin[0], lin[1], lin[2], 0.0, omega0])
-    p, resid_b, nfev, jac = _refine(p1, tau_b, y_b, 1, step_b)
+    p, resid_b, nfev, jtj = _refine(p1, tau_b, y_b, 1)
     modes = 1
 
     # A second, faster mode where the residual holds one.
@@ -323,16 +252,16 @@ def _estimate(t: FloatArray, y: FloatArray, field: str) -> SignalEstimate:
             and rss_after < rss1
         ):
             p0b = np.concatenate([p, [lin2[0], lin2[1], 0.0, om2]])
-            pb, residb, nfevb, jacb = _refine(p0b, tau_b, y_b, 2, step_b)
+            pb, residb, nfevb, jtjb = _refine(p0b, tau_b, y_b, 2)
             nfev += nfevb
             if float(residb @ residb) < rss1 and abs(pb[8]) > 1.5 * abs(pb[4]):
-                p, resid_b, jac, modes = pb, residb, jacb, 2
+                p, resid_b, jtj, modes = pb, residb, jtjb, 2
 
     n, k = t.size, p.size
     s2_b = float(resid_b @ resid_b) / max(tau_b.size - k, 1)
     cov_b: FloatArray
     try:
-        cov_b = np.asarray(s2_b * np.linalg.inv(jac.T @ jac), dtype=float)
+        cov_b = np.asarray(s2_b * np.linalg.inv(jtj), dtype=float)
     except np.linalg.LinAlgError:
         cov_b = np.full((k, k), np.inf)
     p, cov = _unblock(p, cov_b, blocks, modes)

@@ -403,3 +403,16 @@ def _design_within_limits(
                 f"limits ({vel_max:g}, {acc_max:g}) even stretched to {0.5 * n:g} periods",
             )
         n += step
+
+
+def warm_up() -> None:
+    """Compile (first run on a machine, about 3 s) or load the core's numba kernels.
+
+    One plan on a synthetic two-mode window, so that no request pays for it.
+    """
+    t = np.arange(1500) * 1e-3
+    w1, w2 = 2.0 * math.pi * 1.7, 2.0 * math.pi * 10.7
+    moment = 0.02 * np.exp(-0.05 * t) * np.cos(w1 * t) + 0.002 * np.exp(-0.3 * t) * np.cos(w2 * t)
+    wrench = np.zeros((t.size, 6))
+    wrench[:, 4] = moment
+    plan(t, wrench, Workpiece(0.53, 0.035), Geometry.build([0, 0, 1], [1, 0, 0], [0, 0, 0]))

@@ -30,6 +30,7 @@ from vplus_bridge.core.oscillator import (
     harmonic_state_matrix,
     transition_matrix,
 )
+from vplus_bridge.core.profile_kernels import harmonic_series
 from vplus_bridge.core.sinusoid import DampedSinusoid
 
 FloatArray = NDArray[np.float64]
@@ -72,9 +73,9 @@ class MotionProfile:
 
     def _harmonic_arrays(self) -> tuple[FloatArray, FloatArray, FloatArray]:
         K = len(self.coefficients) // 2
-        c = np.asarray(self.coefficients, dtype=float)
+        c = np.asarray(self.coefficients, dtype=float)  # contiguous halves for the kernel
         nu = np.asarray(2.0 * math.pi * np.arange(1, K + 1) / self.duration_s, dtype=float)
-        return nu, c[:K], c[K:]
+        return nu, c[:K].copy(), c[K:].copy()
 
     def _series(self, tau: FloatArray, orders: tuple[int, ...]) -> list[FloatArray]:
         """``u``, ``u'`` and/or ``u''`` at times ``tau`` (s from the start, within the motion)."""
@@ -84,13 +85,8 @@ class MotionProfile:
             table = {0: lambda: X * (c - 1.0), 1: lambda: -X * w * s, 2: lambda: -X * w * w * c}
         else:
             nu, a, b = self._harmonic_arrays()
-            c, s = _harmonics(tau, float(nu[0]), nu.size)  # (K, n)
-            a1, a2, b1, b2 = a / nu, a / nu**2, b / nu, b / nu**2
-            table = {
-                0: lambda: float(a2.sum()) - a2 @ c + tau * float(b1.sum()) - b2 @ s,
-                1: lambda: a1 @ s + float(b1.sum()) - b1 @ c,
-                2: lambda: a @ c + b @ s,
-            }
+            series = harmonic_series(np.ascontiguousarray(tau, dtype=float), float(nu[0]), a, b)
+            return [series[order] for order in orders]
         return [table[order]() for order in orders]
 
     def _derivatives(self, t_s: ArrayLike, orders: tuple[int, ...]) -> list[FloatArray]:
@@ -121,19 +117,6 @@ class MotionProfile:
         tau = np.linspace(0.0, self.duration_s, PEAK_GRID)
         u, v, a = (float(np.max(np.abs(x))) for x in self._series(tau, (0, 1, 2)))
         return u, v, a
-
-
-def _harmonics(tau: FloatArray, nu_1: float, terms: int) -> tuple[FloatArray, FloatArray]:
-    """``cos(k nu_1 tau)`` and ``sin(k nu_1 tau)`` for k = 1..terms, shape (terms, len(tau)).
-
-    Powers of ``exp(i nu_1 tau)`` by repeated multiplication: one complex exponential per time
-    instead of ``terms`` cosines and sines (rounding grows like ``terms * 1e-16``).
-    """
-    z = np.empty((terms, tau.size), dtype=complex)
-    z[0] = np.exp(1j * nu_1 * tau)
-    for k in range(1, terms):
-        np.multiply(z[k - 1], z[0], out=z[k])
-    return z.real, z.imag
 
 
 def design_cosine(
