@@ -9,6 +9,7 @@ Target (issue "Damping core"): p99 <= 2 ms on the project machine for the defaul
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import platform
 import time
@@ -63,6 +64,7 @@ def main() -> None:
     lowpass = SensorFilter("iir", b=tuple(lp_b), a=tuple(lp_a), sample_rate_hz=1000.0)
     geometry = Geometry.build([0, 0, 1], [1, 0, 0], [0, 0, 0])
     work = Workpiece(0.53, 0.035)
+    gc.freeze()  # as the service does after start-up: no full collections over the loaded modules
     out: dict[str, object] = {
         "window": "2 s at 1 kHz (2000 samples), steel strip FE model, 0.5 % noise; "
         "fit: 128 ms delay; extrema: 4th-order 4 Hz Butterworth (declared as iir)",

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import base64
+import gc
 import json
 import sys
 import tempfile
@@ -98,6 +99,10 @@ def main() -> None:
         "window": "2 s at 1 kHz (2000 x 6 samples, JSON)",
         "server": "uvicorn, 1 worker",
     }
+    # The harness's own full garbage collections (numpy, scipy, the emulator are loaded) would
+    # stall it mid-request and show up in both its and the server's times: keep the loaded
+    # modules out of them, as the service does.
+    gc.freeze()
     with running("vplus_bridge.cli", env, Path(tmp)) as url:
         port = int(url.rsplit(":", 1)[1])
         headers = {"content-type": "application/json"}

@@ -29,7 +29,7 @@ def _put(store: PlanStore, i: int) -> None:
 def test_writers_never_checkpoint_and_close_does(tmp_path: Path) -> None:
     """6 MB of plans (1500 pages, past SQLite's automatic 1000) stay in the log until close."""
     path = tmp_path / "p.sqlite3"
-    store = PlanStore(path, checkpoint_interval_s=3600.0)
+    store = PlanStore(path, checkpoint_interval_s=3600.0, checkpoint_quiet_s=3600.0)
     for i in range(400):
         _put(store, i)
     wal = tmp_path / "p.sqlite3-wal"
@@ -46,7 +46,7 @@ def test_writers_never_checkpoint_and_close_does(tmp_path: Path) -> None:
 
 def test_the_background_thread_checkpoints(tmp_path: Path) -> None:
     path = tmp_path / "p.sqlite3"
-    with PlanStore(path, checkpoint_interval_s=0.05) as store:
+    with PlanStore(path, checkpoint_interval_s=0.05, checkpoint_quiet_s=0.05) as store:
         for i in range(40):
             _put(store, i)
         thread = store._checkpointer
@@ -89,3 +89,15 @@ def test_the_store_outlives_a_shutdown_checkpoint(tmp_path: Path) -> None:
         _put(store, 2)
         assert store._checkpointer is not None and store._checkpointer.is_alive()
         assert store.list_plans(10, 0)[0] == 2
+
+
+def test_no_checkpoint_while_writes_keep_coming(tmp_path: Path) -> None:
+    """Writes with gaps shorter than the quiet time (here: an hour) are never checkpointed."""
+    path = tmp_path / "p.sqlite3"
+    with PlanStore(path, checkpoint_interval_s=0.01, checkpoint_quiet_s=3600.0) as store:
+        for i in range(60):
+            _put(store, i)
+        deadline = time.monotonic() + 0.2  # the thread looks 20 times meanwhile
+        while time.monotonic() < deadline:
+            assert path.stat().st_size < 100_000
+            time.sleep(0.01)

@@ -4,8 +4,10 @@ A plan is written in one transaction (request, response and program text togethe
 crash or a failed request never leaves half a plan behind.
 
 Checkpoints (copying the write-ahead log back into the database file, with an fsync) run in a
-background thread on their own connection, not in whichever request happens to fill the log:
-SQLite's automatic checkpoint put 5-12 ms on one write in about 150 here.
+background thread on their own connection, not in whichever request happens to fill the log
+(SQLite's automatic checkpoint put 5-12 ms on one write in about 150 here), and in the gaps
+between writes: once no plan was written for ``CHECKPOINT_QUIET_S``, or when the log passes
+``MAX_WAL_BYTES`` under a load without gaps.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import json
 import sqlite3
 import threading
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -36,8 +39,12 @@ CREATE TABLE IF NOT EXISTS cells (
 """
 
 
-#: The checkpoint thread looks at the log this often (s) and checkpoints it after writes.
-CHECKPOINT_INTERVAL_S = 1.0
+#: The checkpoint thread looks at the log this often (s) ...
+CHECKPOINT_INTERVAL_S = 0.25
+#: ... and checkpoints it once this long (s) has passed without a write ...
+CHECKPOINT_QUIET_S = 0.25
+#: ... or when it is this large, gaps or not (about 4000 plans).
+MAX_WAL_BYTES = 64 * 2**20
 
 
 class PlanStore:
@@ -47,7 +54,12 @@ class PlanStore:
     closes the connection.
     """
 
-    def __init__(self, path: Path | str, checkpoint_interval_s: float = CHECKPOINT_INTERVAL_S) -> None:
+    def __init__(
+        self,
+        path: Path | str,
+        checkpoint_interval_s: float = CHECKPOINT_INTERVAL_S,
+        checkpoint_quiet_s: float = CHECKPOINT_QUIET_S,
+    ) -> None:
         self.path = str(path)
         self._lock = threading.Lock()
         self._con = sqlite3.connect(self.path, timeout=30.0, isolation_level=None, check_same_thread=False)
@@ -57,6 +69,8 @@ class PlanStore:
         self._con.execute("PRAGMA wal_autocheckpoint=0")  # the checkpoint thread does it
         self._con.executescript(SCHEMA)
         self._interval_s = checkpoint_interval_s
+        self._quiet_s = checkpoint_quiet_s
+        self._last_write_s = 0.0
         self._written = threading.Event()
         self._stop = threading.Event()
         self._checkpointer: threading.Thread | None = None
@@ -64,9 +78,13 @@ class PlanStore:
 
     def _checkpoint_loop(self, stop: threading.Event) -> None:
         con = sqlite3.connect(self.path, timeout=30.0, isolation_level=None, check_same_thread=False)
+        wal = Path(self.path + "-wal")
         try:
             while not stop.wait(self._interval_s):
-                if self._written.is_set():
+                if not self._written.is_set():
+                    continue
+                quiet = time.monotonic() - self._last_write_s >= self._quiet_s
+                if quiet or (wal.exists() and wal.stat().st_size >= MAX_WAL_BYTES):
                     self._written.clear()
                     con.execute("PRAGMA wal_checkpoint(PASSIVE)")
         finally:
@@ -74,6 +92,7 @@ class PlanStore:
 
     def _after_write(self) -> None:
         """Called with the lock held after a commit."""
+        self._last_write_s = time.monotonic()
         self._written.set()
         if self._checkpointer is None:
             self._checkpointer = threading.Thread(
