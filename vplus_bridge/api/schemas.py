@@ -79,6 +79,12 @@ class WrenchIn(Strict):
             raise ValueError("samples need their times: give t_s, or t0_s with sample_rate_hz")
         return self
 
+    def sample_count(self) -> int:
+        """How many samples the window holds (from the base64 length for the encoded form)."""
+        if self.samples is not None:
+            return len(self.samples)
+        return len(self.data or "") * 3 // 4 // 48
+
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """Times (s) and samples (N, 6); raises ValueError with a readable reason."""
         if self.data is not None:

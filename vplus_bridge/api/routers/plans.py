@@ -5,11 +5,11 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query, status
-from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
 
 from vplus_bridge.api.deps import SettingsDep, StoreDep
 from vplus_bridge.api.fastjson import FastJSONRoute
+from vplus_bridge.api.offload import run_sized
 from vplus_bridge.api.schemas import PlanList, PlanRequest, PlanResponse
 from vplus_bridge.service import make_plan, store_plan
 from vplus_bridge.settings import Settings
@@ -21,18 +21,19 @@ router = APIRouter(prefix="/v1/plans", tags=["plans"], route_class=FastJSONRoute
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=PlanResponse)
 async def create_plan(req: PlanRequest, settings: SettingsDep, store: StoreDep) -> dict[str, Any]:
     """Estimate the oscillation in the wrench window and plan one adjustment motion."""
-    return await run_in_threadpool(_plan_and_store, req, settings, store)
+    samples = req.wrench.sample_count() + (req.wrench_wide.sample_count() if req.wrench_wide else 0)
+    return await run_sized(samples, _plan_and_store, req, settings, store)
 
 
 def _plan_and_store(req: PlanRequest, settings: Settings, store: PlanStore) -> dict[str, Any]:
-    """One worker-thread hop for the whole request: plan, program, setpoints, storage."""
+    """The whole request in one go (inline or one worker-thread hop): plan, program, storage."""
     planned = make_plan(req, settings)
     store_plan(store, planned, req)
     return planned.response
 
 
 @router.get("", response_model=PlanList)
-def list_plans(
+async def list_plans(
     store: StoreDep,
     limit: Annotated[int, Query(ge=1, le=500)] = 50,
     offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
@@ -42,7 +43,7 @@ def list_plans(
 
 
 @router.get("/{plan_id}", response_model=PlanResponse)
-def get_plan(plan_id: str, store: StoreDep) -> dict[str, Any]:
+async def get_plan(plan_id: str, store: StoreDep) -> dict[str, Any]:
     found = store.get(plan_id)
     if found is None:
         raise HTTPException(status.HTTP_404_NOT_FOUND, detail=f"no plan {plan_id!r}")
@@ -52,7 +53,7 @@ def get_plan(plan_id: str, store: StoreDep) -> dict[str, Any]:
 @router.get(
     "/{plan_id}/program.v2", response_class=Response, responses={200: {"content": {"text/plain": {}}}}
 )
-def get_program(plan_id: str, store: StoreDep) -> Response:
+async def get_program(plan_id: str, store: StoreDep) -> Response:
     """The V+ program as a file (CR LF line ends)."""
     found = store.program(plan_id)
     if found is None:

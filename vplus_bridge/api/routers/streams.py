@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
-from fastapi.concurrency import run_in_threadpool
 from pydantic import ValidationError
 
 from vplus_bridge.api.deps import websocket_token_ok
+from vplus_bridge.api.offload import run_sized
 from vplus_bridge.api.schemas import PlanRequest
 from vplus_bridge.core.errors import DampingError
 from vplus_bridge.core.estimate import SignalEstimate
@@ -151,7 +151,7 @@ def readiness(
 def _plan_when_ready(
     req: PlanRequest, t: np.ndarray, w: np.ndarray, settings: Settings, store: PlanStore
 ) -> tuple[PlannedProgram | None, str, float]:
-    """One worker-thread hop per chunk: the readiness check and, once ready, plan and storage."""
+    """Per chunk, in one go: the readiness check and, once ready, plan and storage."""
     ready, status, trigger = readiness(req, t, w)
     if ready is None:
         return None, status, trigger
@@ -216,8 +216,8 @@ async def stream(ws: WebSocket) -> None:
                 continue
             window_s = float(t[-1] - t[0])
             try:
-                planned, status, trigger = await run_in_threadpool(
-                    _plan_when_ready, req, t, w, settings, store
+                planned, status, trigger = await run_sized(
+                    t.size, _plan_when_ready, req, t, w, settings, store
                 )
             except DampingError as err:
                 await _send_error(ws, err.field, err.reason, 1003)
