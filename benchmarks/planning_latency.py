@@ -24,6 +24,8 @@ from vplus_bridge.core.geometry import Geometry
 from vplus_bridge.core.planner import Workpiece, plan
 
 RESULTS = Path(__file__).parent / "results"
+#: Repeats of the fixed workload: about the default plan's duration (0.9 ms) here.
+FIXED_REPEATS = 50
 
 
 def steel_window(
@@ -73,6 +75,13 @@ def main() -> None:
         "results": {},
     }
     results: dict[str, dict[str, float]] = {}
+    x = np.linspace(0.0, 1.0, 2000)
+
+    def fixed_workload() -> None:
+        """Single-threaded element-wise numpy work of about the default plan's duration."""
+        for _ in range(FIXED_REPEATS):
+            np.cos(np.exp(x) * 3.0)
+
     for estimator in ("fit", "extrema"):
         for profile in ("smooth", "cosine"):
             flt = SensorFilter("delay", delay_s=0.128) if estimator == "fit" else lowpass
@@ -80,37 +89,34 @@ def main() -> None:
             kw = dict(estimator=estimator, profile=profile, sensor_filter=flt)
             for _ in range(10):
                 plan(tt, ww, work, geometry, **kw)  # warm-up
-            times = []
+            times, fixed = [], []
             for _ in range(args.calls):
                 t0 = time.perf_counter()
                 plan(tt, ww, work, geometry, **kw)
-                times.append(time.perf_counter() - t0)
-            ms = np.array(times) * 1e3
+                t1 = time.perf_counter()
+                fixed_workload()  # interleaved: it sees the same machine as the plan
+                fixed.append(time.perf_counter() - t1)
+                times.append(t1 - t0)
+            ms, fx = np.array(times) * 1e3, np.array(fixed) * 1e3
             key = f"{estimator}+{profile}"
             results[key] = {
                 "median_ms": float(np.median(ms)),
                 "p99_ms": float(np.percentile(ms, 99)),
                 "max_ms": float(np.max(ms)),
+                "fixed_workload_median_ms": float(np.median(fx)),
+                "fixed_workload_p99_ms": float(np.percentile(fx, 99)),
             }
-            print(f"{key:16s} median {results[key]['median_ms']:.3f} ms  p99 {results[key]['p99_ms']:.3f} ms")
+            r = results[key]
+            print(
+                f"{key:16s} median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms   "
+                f"(fixed workload interleaved: median {r['fixed_workload_median_ms']:.3f}, "
+                f"p99 {r['fixed_workload_p99_ms']:.3f})"
+            )
     out["results"] = results
-    # The machine's own jitter: a fixed single-threaded numpy workload of about the plan's
-    # duration (element-wise transcendental functions, no BLAS threads), timed the same way.
-    x = np.linspace(0.0, 1.0, 2000)
-    base = []
-    for _ in range(2000):
-        t0 = time.perf_counter()
-        for _ in range(25):
-            np.cos(np.exp(x) * 3.0)
-        base.append(time.perf_counter() - t0)
-    b = np.array(base) * 1e3
-    out["jitter_baseline"] = {
-        "workload": "25 x cos(exp(x) * 3) on 2000 samples (single-threaded)",
-        "median_ms": float(np.median(b)),
-        "p99_ms": float(np.percentile(b, 99)),
-        "p99_over_median": float(np.percentile(b, 99) / np.median(b)),
-    }
-    print(f"jitter baseline: median {np.median(b):.3f} ms  p99 {np.percentile(b, 99):.3f} ms")
+    out["fixed_workload"] = (
+        f"{FIXED_REPEATS} x cos(exp(x) * 3) on 2000 samples, single-threaded, timed after every plan: "
+        "the machine's own jitter at the same moments"
+    )
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "planning_latency.json").write_text(json.dumps(out, indent=2) + "\n")
     print(f"wrote {RESULTS / 'planning_latency.json'}")

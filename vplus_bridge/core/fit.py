@@ -9,9 +9,9 @@ A uniformly sampled window is first reduced to block means (:mod:`vplus_bridge.c
 exact for this model, nearly lossless in precision, ten times fewer points). Start values come
 from a variable-projection grid search (the linear parameters are solved exactly for each trial
 frequency); the model is then refined by Levenberg-Marquardt with the analytic Jacobian
-(compiled: :mod:`vplus_bridge.core.fit_kernels`). A
-second, faster component (the strip's second bending mode) is added when the residual's
-periodogram shows one. The residual, R^2 and SNR are reported on every original sample.
+(both compiled: :mod:`vplus_bridge.core.fit_kernels`). A second, faster component (the strip's
+second bending mode) is added when the residual's periodogram shows one. The residual, R^2 and
+SNR are reported on every original sample.
 """
 
 from __future__ import annotations
