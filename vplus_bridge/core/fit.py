@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from vplus_bridge.core.blocks import Blocks, block_size, dominant_frequency_hz, reduce, uniform_step
 from vplus_bridge.core.errors import DampingError
 from vplus_bridge.core.estimate import SecondMode, SignalEstimate
-from vplus_bridge.core.fit_kernels import levenberg_marquardt, projection_grid
+from vplus_bridge.core.fit_kernels import levenberg_marquardt, projection_grid, residual_sums
 from vplus_bridge.core.signal_checks import (
     as_series,
     check_no_slower_component,
@@ -98,20 +98,6 @@ def _grid_search(
     return om, float(rss[best]), lin
 
 
-def _exponentials(s: NDArray[np.complex128], tau: FloatArray, step_s: float | None) -> NDArray[np.complex128]:
-    """``exp(s_m tau)`` for each complex frequency ``s_m``, shape (len(s), len(tau)).
-
-    With a uniform ``step_s`` a running product (the rotation by one step) replaces the complex
-    exponentials, three to five times cheaper; its rounding grows like ``len(tau) * 1e-16``.
-    """
-    if step_s is None:
-        return np.exp(np.outer(s, tau))
-    z = np.empty((s.size, tau.size), dtype=complex)
-    z[:, 0] = np.exp(s * tau[0])
-    z[:, 1:] = np.exp(s * step_s)[:, None]
-    return np.cumprod(z, axis=1, out=z)
-
-
 def _refine(
     p0: FloatArray, tau: FloatArray, y: FloatArray, modes: int, max_iter: int = 50, rel_tol: float = REL_TOL
 ) -> tuple[FloatArray, FloatArray, int, FloatArray]:
@@ -129,13 +115,6 @@ def _refine(
         float(rel_tol),
     )
     return p, r, int(nfev), jtj
-
-
-def _values(p: FloatArray, tau: FloatArray, modes: int, step_s: float | None) -> FloatArray:
-    """Model values only (no Jacobian) for parameters ``[offset, (a, b, alpha, omega) * modes]``."""
-    q = p[1:].reshape(modes, 4)
-    z = _exponentials(-q[:, 2] + 1j * q[:, 3], tau, step_s)
-    return np.asarray(p[0] + (q[:, 0:1] * z.real + q[:, 1:2] * z.imag).sum(axis=0), dtype=float)
 
 
 def _periodogram_peak(
@@ -265,12 +244,18 @@ def _estimate(t: FloatArray, y: FloatArray, field: str) -> SignalEstimate:
     except np.linalg.LinAlgError:
         cov_b = np.full((k, k), np.inf)
     p, cov = _unblock(p, cov_b, blocks, modes)
-    resid = y - _values(p, tau, modes, step)
+    rss, tss = residual_sums(
+        np.ascontiguousarray(p, dtype=float),
+        np.ascontiguousarray(tau, dtype=float),
+        np.ascontiguousarray(y, dtype=float),
+        int(modes),
+        step is not None,
+    )
 
     offset, a, b, alpha, omega = (float(x) for x in p[:5])
     if omega < 0:  # same signal, canonical sign
         omega, b = -omega, -b
-    rms = math.sqrt(float(resid @ resid) / max(n - k, 1))
+    rms = math.sqrt(rss / max(n - k, 1))
     amplitude = math.hypot(a, b)
     periods = duration * omega / (2.0 * math.pi)
     if periods < MIN_FIT_PERIODS:
@@ -297,21 +282,21 @@ def _estimate(t: FloatArray, y: FloatArray, field: str) -> SignalEstimate:
             f"the oscillation grows (damping ratio {zeta:.4f}): not a free decay after a motion",
         )
 
-    var = np.diag(cov)
-    # Amplitude and damping ratio by first-order propagation.
-    g_amp = np.zeros(k)
-    if amplitude > 0:
-        g_amp[1], g_amp[2] = a / amplitude, b / amplitude
+    var = np.diag(cov).tolist()
+    # Amplitude and damping ratio by first-order propagation (gradients in (a, b), (alpha, omega)).
+    ga, gb = (a / amplitude, b / amplitude) if amplitude > 0 else (0.0, 0.0)
     wn = math.hypot(alpha, omega)
-    g_z = np.zeros(k)
-    g_z[3], g_z[4] = omega**2 / wn**3, -alpha * omega / wn**3
+    gal, gom = omega**2 / wn**3, -alpha * omega / wn**3
+    c = cov.tolist()
+    amp_var = ga * ga * c[1][1] + 2.0 * ga * gb * c[1][2] + gb * gb * c[2][2]
+    zeta_var = gal * gal * c[3][3] + 2.0 * gal * gom * c[3][4] + gom * gom * c[4][4]
     std = {
-        "offset": float(math.sqrt(var[0])),
-        "alpha_per_s": float(math.sqrt(var[3])),
-        "omega_rad_s": float(math.sqrt(var[4])),
-        "frequency_hz": float(math.sqrt(var[4]) / (2 * math.pi)),
-        "amplitude": math.sqrt(max(float(g_amp @ cov @ g_amp), 0.0)),
-        "damping_ratio": math.sqrt(max(float(g_z @ cov @ g_z), 0.0)),
+        "offset": math.sqrt(var[0]),
+        "alpha_per_s": math.sqrt(var[3]),
+        "omega_rad_s": math.sqrt(var[4]),
+        "frequency_hz": math.sqrt(var[4]) / (2 * math.pi),
+        "amplitude": math.sqrt(max(amp_var, 0.0)),
+        "damping_ratio": math.sqrt(max(zeta_var, 0.0)),
     }
     second: SecondMode | None = None
     if modes == 2:
@@ -321,11 +306,10 @@ def _estimate(t: FloatArray, y: FloatArray, field: str) -> SignalEstimate:
         amp2 = math.hypot(a2, b2)
         rel = math.sqrt(var[5] + var[6]) / amp2 if amp2 > 0 else math.inf
         second = SecondMode(DampedSinusoid(alpha2, omega2, a2, b2, t_ref), rel)
-    tss = float(np.sum((y - y.mean()) ** 2))
     quality: dict[str, float | int | bool | str] = {
         "residual_rms": rms,
         "noise_sigma": noise_sigma(y),
-        "r_squared": 1.0 - float(resid @ resid) / tss if tss > 0 else 0.0,
+        "r_squared": 1.0 - rss / tss if tss > 0 else 0.0,
         "snr": snr,
         "samples": int(n),
         "block_size": blocks.size,

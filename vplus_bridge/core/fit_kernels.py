@@ -214,3 +214,44 @@ def projection_grid(tau, y, omegas, with_offset, uniform):  # type: ignore[no-un
         ca[j], cb[j] = a, b
         rss[j] = yy - (a * syc + b * sys_)
     return rss, ca, cb, c_mean, s_mean
+
+
+@njit(cache=True)
+def residual_sums(p, tau, y, modes, uniform):  # type: ignore[no-untyped-def]
+    """``(sum (y - model)^2, sum (y - mean y)^2)`` over every sample.
+
+    ``uniform`` times step each mode's ``exp(s dt)`` instead of evaluating exp, cos and sin at
+    every sample (rounding grows like ``len(tau) * 1e-16``).
+    """
+    n = tau.size
+    mean = 0.0
+    for i in range(n):
+        mean += y[i]
+    mean /= n
+    zr = np.empty(modes)
+    zi = np.empty(modes)
+    rr = np.empty(modes)
+    ri = np.empty(modes)
+    dt = (tau[n - 1] - tau[0]) / (n - 1) if n > 1 else 0.0
+    for j in range(modes):
+        al, om = p[3 + 4 * j], p[4 + 4 * j]
+        env = math.exp(-al * tau[0])
+        zr[j], zi[j] = env * math.cos(om * tau[0]), env * math.sin(om * tau[0])
+        step = math.exp(-al * dt)
+        rr[j], ri[j] = step * math.cos(om * dt), step * math.sin(om * dt)
+    rss = 0.0
+    tss = 0.0
+    for i in range(n):
+        m = p[0]
+        for j in range(modes):
+            if not uniform and i > 0:
+                al, om = p[3 + 4 * j], p[4 + 4 * j]
+                env = math.exp(-al * tau[i])
+                zr[j], zi[j] = env * math.cos(om * tau[i]), env * math.sin(om * tau[i])
+            m += p[1 + 4 * j] * zr[j] + p[2 + 4 * j] * zi[j]
+            if uniform:
+                zr[j], zi[j] = zr[j] * rr[j] - zi[j] * ri[j], zi[j] * rr[j] + zr[j] * ri[j]
+        d = y[i] - m
+        rss += d * d
+        tss += (y[i] - mean) ** 2
+    return rss, tss

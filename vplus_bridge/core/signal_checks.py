@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from vplus_bridge.core.errors import DampingError
+from vplus_bridge.core.signal_kernels import legendre_trend
 
 FloatArray = NDArray[np.float64]
 
@@ -97,17 +98,15 @@ SLOW_TREND_FRACTION = 0.10
 def check_no_slower_component(
     tau: FloatArray, resid: FloatArray, amplitude: float, estimated_hz: float, field: str = "wrench.samples"
 ) -> None:
-    """Refuse when the residual of an estimate holds a trend (a slower oscillation)."""
-    span = float(tau[-1] - tau[0]) or 1.0
-    x = (2.0 / span) * (tau - tau[0]) - 1.0
-    p2 = 1.5 * x * x - 0.5
-    basis = np.empty((3, x.size))
-    basis[0], basis[1], basis[2] = 1.0, x, p2  # Legendre P0..P2 on [-1, 1]
-    coef = np.linalg.solve(basis @ basis.T, basis @ resid)  # normal equations: 3 x 3
-    trend = coef[1] * x + coef[2] * p2
-    peak = float(np.max(np.abs(trend)))
-    noise = float(np.std(resid - coef[0] - trend))
-    if peak > SLOW_TREND_FRACTION * amplitude and peak > 5.0 * noise / np.sqrt(max(tau.size / 3.0, 1.0)):
+    """Refuse when the residual of an estimate holds a trend (a slower oscillation).
+
+    The trend is the least-squares quadratic of the residual over the window (Legendre P1 and
+    P2; compiled: :func:`vplus_bridge.core.signal_kernels.legendre_trend`).
+    """
+    peak, noise = legendre_trend(
+        np.ascontiguousarray(tau, dtype=float), np.ascontiguousarray(resid, dtype=float)
+    )
+    if peak > SLOW_TREND_FRACTION * amplitude and peak > 5.0 * noise / math.sqrt(max(tau.size / 3.0, 1.0)):
         raise DampingError(
             field,
             f"the {estimated_hz:.3g} Hz estimate leaves a trend of {peak:.3g} against its amplitude "
