@@ -16,13 +16,13 @@ The derivation of the cosine adjustment is in ``docs/method.md``.
 
 from __future__ import annotations
 
-import cmath
 import math
 from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from vplus_bridge.core.profile_kernels import harmonic_state
 from vplus_bridge.core.sinusoid import DampedSinusoid
 
 FloatArray = NDArray[np.float64]
@@ -174,19 +174,7 @@ def harmonic_state_matrix(
 
     (``D exp(lam D)`` at resonance, ``+-i nu_k = lam``).
     """
-    a, w, D = alpha_per_s, omega_rad_s, duration_s
-    lam = complex(-a, w)
-    nu = 2.0 * math.pi * np.arange(1, terms + 1) / D
-    growth = cmath.exp(lam * D)
-    den = np.concatenate([1j * nu - lam, -1j * nu - lam])  # +nu_k, then -nu_k
-    near = np.abs(den) <= 1e-12 * (abs(lam) + nu[-1])
-    if near.any():
-        den[near] = 1.0
-        j = (1.0 - growth) / den
-        j[near] = D * growth
-    else:
-        j = (1.0 - growth) / den
-    j_p, j_m = j[:terms], j[terms:]
-    integral = np.concatenate([0.5 * (j_p + j_m), -0.5j * (j_p - j_m)])  # cos columns, sin columns
-    im, re = integral.imag, integral.real
-    return np.vstack([im / w, re - a / w * im])
+    # compiled (vplus_bridge.core.profile_kernels); tested against the quadrature
+    return np.asarray(
+        harmonic_state(float(alpha_per_s), float(omega_rad_s), float(duration_s), int(terms)), dtype=float
+    )

@@ -1,4 +1,7 @@
-"""The smooth profile's harmonic series, compiled with numba (see :mod:`vplus_bridge.core.profiles`).
+"""The smooth profile's inner loops, compiled with numba (see :mod:`vplus_bridge.core.profiles`).
+
+``harmonic_series`` evaluates the motion; ``harmonic_state`` is the closed-form forced-state
+matrix the design solves with (its derivation: :func:`.oscillator.harmonic_state_matrix`).
 
 ``u'' = sum_k a_k cos(k nu_1 tau) + b_k sin(k nu_1 tau)``, integrated twice from rest at
 ``tau = 0``:
@@ -37,4 +40,24 @@ def harmonic_series(tau, nu_1, a, b):  # type: ignore[no-untyped-def]
             u += (ak * (1.0 - c) - bk * s) / (nu * nu) + bk * t / nu
             c, s = c * c1 - s * s1, s * c1 + c * s1
         out[0, i], out[1, i], out[2, i] = u, v, acc
+    return out
+
+
+@njit(cache=True)
+def harmonic_state(alpha, omega, duration, terms):  # type: ignore[no-untyped-def]
+    """The closed form of :func:`vplus_bridge.core.oscillator.harmonic_state_matrix`, (2, 2 terms)."""
+    lam = complex(-alpha, omega)
+    growth = np.exp(lam * duration)
+    out = np.empty((2, 2 * terms))
+    for k in range(terms):
+        nu = 2.0 * math.pi * (k + 1) / duration
+        scale = 1e-12 * (abs(lam) + nu)
+        dp = 1j * nu - lam
+        dm = -1j * nu - lam
+        jp = duration * growth if abs(dp) <= scale else (1.0 - growth) / dp
+        jm = duration * growth if abs(dm) <= scale else (1.0 - growth) / dm
+        for col, integral in ((k, 0.5 * (jp + jm)), (terms + k, -0.5j * (jp - jm))):
+            im, re = integral.imag, integral.real
+            out[0, col] = im / omega
+            out[1, col] = re - alpha / omega * im
     return out
