@@ -198,7 +198,8 @@ async def stream(ws: WebSocket) -> None:
         await ws.send_json({"type": "ready"})
         buf = WindowBuffer(req, settings.max_samples)
         while True:
-            msg = await asyncio.wait_for(ws.receive(), settings.stream_timeout_s)
+            async with asyncio.timeout(settings.stream_timeout_s):  # no task per chunk (wait_for)
+                msg = await ws.receive()
             if msg["type"] == "websocket.disconnect":
                 return
             received = time.perf_counter()
