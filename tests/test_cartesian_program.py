@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from emulator.cell import Cell
 from emulator.physics.workpieces import STEEL
@@ -13,6 +15,7 @@ from vplus_bridge.api.schemas import PlanRequest
 from vplus_bridge.demo.emulated import request_for
 from vplus_bridge.service import plan_from_arrays
 from vplus_bridge.settings import Settings
+from vplus_bridge.vplus.generator import _f, _row
 
 TRAJECTORY_RMS = {"translation": 2e-4, "rotation": 1e-3}  # m, rad
 
@@ -44,3 +47,17 @@ def test_tool_frame_program_follows_the_plan(tmp_path, model: str, kind: str) ->
     rms = float(np.sqrt(np.mean((during[key] - planned_v) ** 2)))
     assert rms <= TRAJECTORY_RMS[kind]
     assert np.max(np.abs(during[key])) == pytest.approx(np.max(np.abs(planned_v)), rel=0.05)
+
+
+@given(
+    st.lists(
+        st.floats(min_value=-1e4, max_value=1e4, allow_nan=False) | st.sampled_from([-0.0, -4e-5, -5e-5]),
+        min_size=1,
+        max_size=8,
+    )
+)
+def test_setpoint_rows_format_like_single_numbers(values: list[float]) -> None:
+    """The one-call row formatter writes exactly what the per-number one does (no "-0.0000")."""
+    row = _row(values)
+    assert row == ", ".join(_f(v) for v in values)
+    assert not any(tok == "-0.0000" for tok in row.split(", "))

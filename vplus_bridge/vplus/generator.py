@@ -17,6 +17,7 @@ All numbers are written with at most 4 decimals (V+ reals are 32-bit: ~7 signifi
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -41,6 +42,15 @@ def _f(x: float, digits: int = 4) -> str:
     """Fixed-point text; never "-0.0000"."""
     s = f"{x:.{digits}f}"
     return s[1:] if s[0] == "-" and not s.strip("-0.") else s
+
+
+_NEGATIVE_ZERO = re.compile(r"(?<![\d.])-(0\.0000)(?!\d)")
+
+
+def _row(values: Sequence[float]) -> str:
+    """``_f`` of each value, joined by ", ", in one formatting call (setpoint rows)."""
+    text = ", ".join(["%.4f"] * len(values)) % tuple(values)
+    return _NEGATIVE_ZERO.sub(r"\1", text) if "-0.0000" in text else text
 
 
 def _header(name: str, header: ProgramHeader) -> list[str]:
@@ -134,7 +144,7 @@ def joint_program(
         "    ; joint setpoints (deg), one per trajectory cycle",
     ]
     for i, q in enumerate(joints_deg[1:].tolist(), start=1):
-        lines.append(f"    SET #pt[{i}] = #PPOINT({', '.join(map(_f, q))})")
+        lines.append(f"    SET #pt[{i}] = #PPOINT({_row(q)})")
     lines += _motion_block(name, n, segment_durations(t_s), "MOVE", "#pt")
     return "\r\n".join(lines) + "\r\n"
 
@@ -161,7 +171,7 @@ def cartesian_program(
         "    HERE start",
     ]
     for i, v in enumerate(values[1:].tolist(), start=1):
-        args = ", ".join(map(_f, tool_offset(kind, axis_sensor, clamp_point_m, v)))
+        args = _row(tool_offset(kind, axis_sensor, clamp_point_m, v))
         lines.append(f"    SET pt[{i}] = start:TRANS({args})")
     lines += _motion_block(name, n, segment_durations(t_s), "MOVES", "pt")
     return "\r\n".join(lines) + "\r\n"
