@@ -186,3 +186,15 @@ def test_block_means_lose_almost_no_precision() -> None:
             )
     rms = {k: np.sqrt(np.mean(np.square(v), axis=0)) for k, v in errs.items()}
     assert np.all(rms[True] <= REDUCTION_PRECISION * rms[False])
+
+
+@pytest.mark.parametrize(("seconds", "jitter_steps"), [(20.0, 0.0), (60.0, 0.0), (10.0, 0.3)])
+def test_long_windows_find_the_oscillation(seconds: float, jitter_steps: float) -> None:
+    """Tens of periods: the start comes from the periodogram (a log grid's step is wider than
+    the basin), and the grid never samples so sparsely that the oscillation aliases."""
+    truth = Truth(second_fraction=0.0)
+    t, y = _jittered(truth, seconds * truth.frequency_hz, jitter_steps, 5)
+    est = estimate_fit(t, y)
+    assert est.frequency_hz == pytest.approx(truth.frequency_hz, rel=FREQ_TOL / 10)
+    assert est.oscillation.amplitude == pytest.approx(truth.amplitude, rel=AMP_TOL)
+    assert est.oscillation.damping_ratio == pytest.approx(truth.damping_ratio, abs=ZETA_TOL)

@@ -57,6 +57,8 @@ PERIODOGRAM_PADDING = 4
 #: Relative convergence tolerance of the Levenberg-Marquardt iterations.
 REL_TOL = 1e-6
 GRID_POINTS_PER_DECADE = 20
+#: The log grid's step (12 %) is within the least-squares basin up to about this many periods.
+LOG_GRID_MAX_PERIODS = 4.0
 
 
 def _grid_search(
@@ -65,10 +67,16 @@ def _grid_search(
     """Best undamped frequency on a log grid: ``(omega, rss, linear coefficients)``.
 
     Variable projection: for each trial frequency the linear coefficients (offset, cos, sin)
-    are solved exactly (compiled: :func:`vplus_bridge.core.fit_kernels.projection_grid`). ``fine``: steps of a quarter cycle over the window at the top
-    frequency (a fast mode completes many cycles: a coarse grid would dephase it and miss it).
+    are solved exactly (compiled: :func:`vplus_bridge.core.fit_kernels.projection_grid`).
+    ``fine``: steps of a quarter cycle over the window at the top frequency (a fast mode
+    completes many cycles: a coarse grid would dephase it and miss it). The grid works on every
+    ``step``-th sample, at most ``GRID_SAMPLES`` of them, but never so few that the top
+    frequency has fewer than ``MIN_SAMPLES_PER_PERIOD`` per period (it would alias).
     """
-    step = max(1, -(-tau.size // GRID_SAMPLES))  # ceil
+    dt = float(tau[-1] - tau[0]) / max(tau.size - 1, 1)
+    by_count = -(-tau.size // GRID_SAMPLES)  # ceil
+    by_rate = math.floor(2.0 * math.pi / (MIN_SAMPLES_PER_PERIOD * omega_hi * dt)) if dt > 0 else 1
+    step = max(1, min(by_count, by_rate))
     tg, yg = tau[::step], y[::step]
     if fine:
         span = float(tau[-1] - tau[0]) or 1.0
@@ -155,6 +163,43 @@ def _second_mode_start(
     return _grid_search(blocks.tau_s, resid, omega_lo, omega_hi, False, fine=True)
 
 
+def _start(
+    tau: FloatArray, y: FloatArray, omega_lo: float, omega_hi: float, uniform: bool, periods: float
+) -> tuple[float, FloatArray]:
+    """Start frequency (rad/s) and linear coefficients ``[offset, a, b]`` for the one-mode fit.
+
+    Two candidates, the better kept: the coarse log grid (robust for windows of about one
+    period, where a periodogram is biased by the offset) and a fine grid two bins either side
+    of the zero-padded periodogram's peak (a log grid's step is wider than the least-squares
+    basin once the window holds many periods). The periodogram is consulted when the window
+    holds more than ``LOG_GRID_MAX_PERIODS`` of its dominant oscillation (``periods``; inf when
+    unknown). Irregular samples are interpolated onto a uniform grid for the periodogram only.
+    The candidates are scored on every sample.
+    """
+    coarse, _, lin = _grid_search(tau, y, omega_lo, omega_hi, True)
+    if periods <= LOG_GRID_MAX_PERIODS:
+        return coarse, lin
+    candidates = [coarse]
+    if uniform:
+        xt, xy = tau, y
+    else:
+        xt = np.linspace(float(tau[0]), float(tau[-1]), tau.size)
+        xy = np.interp(xt, tau, y)
+    peak = _periodogram_peak(xt, xy - float(xy.mean()), omega_lo, omega_hi)
+    if peak is not None:
+        bin_w = 2.0 * math.pi / (float(tau[-1] - tau[0]) or 1.0)
+        lo, hi = max(omega_lo, peak[0] - 2.0 * bin_w), min(omega_hi, peak[0] + 2.0 * bin_w)
+        if hi > lo * 1.0001:
+            candidates.append(_grid_search(tau, y, lo, hi, True, fine=True)[0])
+    omegas = np.asarray(candidates, dtype=float)
+    rss, a, b, c_mean, s_mean = projection_grid(
+        np.ascontiguousarray(tau, dtype=float), np.ascontiguousarray(y, dtype=float), omegas, True, uniform
+    )
+    best = int(np.argmin(rss))
+    offset = float(y.mean()) - a[best] * c_mean[best] - b[best] * s_mean[best]
+    return float(omegas[best]), np.array([offset, a[best], b[best]])
+
+
 def _unblock(p: FloatArray, cov: FloatArray, blocks: Blocks, modes: int) -> tuple[FloatArray, FloatArray]:
     """Parameters and covariance of the block-mean fit, referred back to the samples.
 
@@ -198,12 +243,17 @@ def _estimate(t: FloatArray, y: FloatArray, field: str) -> SignalEstimate:
     step = uniform_step(tau)
     if step is None:  # irregular sampling: every sample, no reduction
         blocks = Blocks(tau, y, 1, dt)
+        dominant_periods = math.inf  # unknown: look at the periodogram too
     else:
-        blocks = reduce(tau, y, block_size(y.size, step, dominant_frequency_hz(y, step)), step)
+        f_dom = dominant_frequency_hz(y, step)
+        blocks = reduce(tau, y, block_size(y.size, step, f_dom), step)
+        dominant_periods = f_dom * duration
     tau_b, y_b = blocks.tau_s, blocks.y
     dt_b = dt * blocks.size
     omega_hi_b = min(omega_hi, 2.0 * math.pi / (MIN_SAMPLES_PER_PERIOD * dt_b))
-    omega0, _, lin = _grid_search(tau_b, y_b, omega_lo, max(omega_hi_b, 1.5 * omega_lo), True)
+    omega0, lin = _start(
+        tau_b, y_b, omega_lo, max(omega_hi_b, 1.5 * omega_lo), step is not None, dominant_periods
+    )
     # A fully converged one-mode fit: a rougher start for the two-mode fit loses short,
     # strongly damped windows to a wrong minimum.
     p1 = np.array([lin[0], lin[1], lin[2], 0.0, omega0])
