@@ -62,7 +62,13 @@ LOG_GRID_MAX_PERIODS = 4.0
 
 
 def _grid_search(
-    tau: FloatArray, y: FloatArray, omega_lo: float, omega_hi: float, with_offset: bool, fine: bool = False
+    tau: FloatArray,
+    y: FloatArray,
+    omega_lo: float,
+    omega_hi: float,
+    with_offset: bool,
+    uniform: bool,
+    fine: bool = False,
 ) -> tuple[float, float, FloatArray]:
     """Best undamped frequency on a log grid: ``(omega, rss, linear coefficients)``.
 
@@ -72,6 +78,7 @@ def _grid_search(
     completes many cycles: a coarse grid would dephase it and miss it). The grid works on every
     ``step``-th sample, at most ``GRID_SAMPLES`` of them, but never so few that the top
     frequency has fewer than ``MIN_SAMPLES_PER_PERIOD`` per period (it would alias).
+    ``uniform``: the times are evenly spaced (the caller checked), so the grid may step rotations.
     """
     dt = float(tau[-1] - tau[0]) / max(tau.size - 1, 1)
     by_count = -(-tau.size // GRID_SAMPLES)  # ceil
@@ -88,9 +95,7 @@ def _grid_search(
         )
     omegas = np.exp(np.linspace(math.log(omega_lo), math.log(omega_hi), points))
     tg, yg = np.ascontiguousarray(tg, dtype=float), np.ascontiguousarray(yg, dtype=float)
-    rss, ca, cb, c_mean, s_mean = projection_grid(
-        tg, yg, omegas, bool(with_offset), uniform_step(tg) is not None
-    )
+    rss, ca, cb, c_mean, s_mean = projection_grid(tg, yg, omegas, bool(with_offset), bool(uniform))
     best = int(np.argmin(rss))
     om = float(omegas[best])
     if 0 < best < points - 1:
@@ -160,7 +165,7 @@ def _second_mode_start(
     """Start values ``(omega, rss after, [a, b])`` of a second mode in the residual."""
     if uniform:
         return _periodogram_peak(blocks.tau_s, resid, omega_lo, omega_hi)
-    return _grid_search(blocks.tau_s, resid, omega_lo, omega_hi, False, fine=True)
+    return _grid_search(blocks.tau_s, resid, omega_lo, omega_hi, False, False, fine=True)
 
 
 def _start(
@@ -176,7 +181,7 @@ def _start(
     unknown). Irregular samples are interpolated onto a uniform grid for the periodogram only.
     The candidates are scored on every sample.
     """
-    coarse, _, lin = _grid_search(tau, y, omega_lo, omega_hi, True)
+    coarse, _, lin = _grid_search(tau, y, omega_lo, omega_hi, True, uniform)
     if periods <= LOG_GRID_MAX_PERIODS:
         return coarse, lin
     candidates = [coarse]
@@ -190,7 +195,7 @@ def _start(
         bin_w = 2.0 * math.pi / (float(tau[-1] - tau[0]) or 1.0)
         lo, hi = max(omega_lo, peak[0] - 2.0 * bin_w), min(omega_hi, peak[0] + 2.0 * bin_w)
         if hi > lo * 1.0001:
-            candidates.append(_grid_search(tau, y, lo, hi, True, fine=True)[0])
+            candidates.append(_grid_search(tau, y, lo, hi, True, uniform, fine=True)[0])
     omegas = np.asarray(candidates, dtype=float)
     rss, a, b, c_mean, s_mean = projection_grid(
         np.ascontiguousarray(tau, dtype=float), np.ascontiguousarray(y, dtype=float), omegas, True, uniform
