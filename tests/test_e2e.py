@@ -9,7 +9,6 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -21,6 +20,7 @@ import pytest
 from servers import free_port, running, wait_healthy
 
 from vplus_bridge.demo.services import cell_config as _cell_config
+from vplus_bridge.demo.services import serve_command
 
 SMOOTH_MODE1 = 0.001  # of L
 SMOOTH_TOTAL = 0.001  # of L: the bound, the whole tip
@@ -143,21 +143,7 @@ def test_guard_refuses_to_move_from_the_wrong_pose(services: tuple[str, str]) ->
 
 def test_losing_the_controller_mid_skill(tmp_path: Path) -> None:
     port = free_port()
-    emu = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "emulator.cli",
-            "serve",
-            "--host",
-            "127.0.0.1",
-            "--port",
-            str(port),
-            "--log-level",
-            "warning",
-        ],
-        cwd=tmp_path,
-    )
+    emu = subprocess.Popen(serve_command("emulator.cli", port), cwd=tmp_path)
     emu_url = f"http://127.0.0.1:{port}"
     try:
         wait_healthy(emu_url, 60.0, emu)

@@ -42,13 +42,9 @@ def wait_healthy(url: str, seconds: float, proc: subprocess.Popen[bytes] | None 
         time.sleep(0.05)
 
 
-@contextmanager
-def running(
-    module: str, env: dict[str, str] | None = None, cwd: Path | None = None, log_level: str = "warning"
-) -> Iterator[str]:
-    """``python -m <module> serve`` on a free loopback port; yields its base URL."""
-    port = free_port()
-    cmd = [
+def serve_command(module: str, port: int, log_level: str = "warning") -> list[str]:
+    """``python -m <module> serve`` on 127.0.0.1:``port``."""
+    return [
         sys.executable,
         "-m",
         module,
@@ -60,7 +56,17 @@ def running(
         "--log-level",
         log_level,
     ]
-    proc = subprocess.Popen(cmd, env={**os.environ, **(env or {})}, cwd=cwd)
+
+
+@contextmanager
+def running(
+    module: str, env: dict[str, str] | None = None, cwd: Path | None = None, log_level: str = "warning"
+) -> Iterator[str]:
+    """``python -m <module> serve`` on a free loopback port; yields its base URL."""
+    port = free_port()
+    proc = subprocess.Popen(
+        serve_command(module, port, log_level), env={**os.environ, **(env or {})}, cwd=cwd
+    )
     url = f"http://127.0.0.1:{port}"
     try:
         wait_healthy(url, STARTUP_TIMEOUT_S, proc)
