@@ -157,19 +157,24 @@ class RobotIn(Strict):
     cycle_s: float = Field(default=0.016, ge=0.001, le=0.1)
 
 
-class PlanRequest(Strict):
+class PlanOptions(Strict):
+    """What a plan request and a cell share: the workpiece and how to plan for it."""
+
     workpiece: WorkpieceIn
     model: ModelName = "cantilever"
     half_periods: int = Field(default=2, ge=1, le=16)
     profile: ProfileName = "smooth"
     motion_kind: MotionKind | None = None
     estimator: EstimatorName = "fit"
-    wrench: WrenchIn
     geometry: GeometryIn = Field(default_factory=GeometryIn)
     sensor_filter: SensorFilterIn = Field(default_factory=FilterNone)
+    program_name: str = Field(default="damp1", min_length=1, max_length=64)
+
+
+class PlanRequest(PlanOptions):
+    wrench: WrenchIn
     earliest_start_s: float | None = Field(default=None, ge=-1e9, le=1e9)
     robot: RobotIn | None = None
-    program_name: str = Field(default="damp1", min_length=1, max_length=64)
     wrench_wide: WrenchIn | None = Field(
         default=None,
         description="optional: the same window through a wider filter (e.g. JR3 filter 0), for the second mode",
@@ -266,7 +271,7 @@ class CellRobotIn(Strict):
     cycle_s: float = Field(default=0.016, ge=0.001, le=0.1)
 
 
-class CellConfig(Strict):
+class CellConfig(PlanOptions):
     """A robot cell the skill runs against (the joints are read from its controller)."""
 
     controller_url: str = Field(
@@ -276,16 +281,7 @@ class CellConfig(Strict):
         description="e.g. http://127.0.0.1:8100 (the emulator)",
     )
     controller_kind: Literal["emulator"] = "emulator"
-    workpiece: WorkpieceIn
-    model: ModelName = "cantilever"
-    half_periods: int = Field(default=2, ge=1, le=16)
-    profile: ProfileName = "smooth"
-    motion_kind: MotionKind | None = None
-    estimator: EstimatorName = "fit"
-    geometry: GeometryIn = Field(default_factory=GeometryIn)
-    sensor_filter: SensorFilterIn = Field(default_factory=FilterNone)
     robot: CellRobotIn = Field(default_factory=CellRobotIn)
-    program_name: str = Field(default="damp1", min_length=1, max_length=64)
     settle_s: float = Field(
         default=0.5, ge=0.0, le=10.0, description="wait after the last motion (seed: 0.5 s)"
     )
