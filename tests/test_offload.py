@@ -21,7 +21,7 @@ def _thread() -> int:
 @pytest.mark.parametrize(("samples", "inline"), [(2000, True), (offload.INLINE_MAX_SAMPLES + 1, False)])
 def test_run_sized_picks_the_loop_or_the_pool(samples: int, inline: bool) -> None:
     async def main() -> tuple[int, int]:
-        return threading.get_ident(), await offload.run_sized(samples, _thread)
+        return threading.get_ident(), await offload.run_sized(samples, None, _thread)
 
     loop_thread, ran_in = asyncio.run(main())
     assert (ran_in == loop_thread) is inline

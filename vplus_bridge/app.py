@@ -13,6 +13,7 @@ from fastapi.concurrency import run_in_threadpool
 
 from vplus_bridge import __version__
 from vplus_bridge.api import errors
+from vplus_bridge.api.busypoll import BusyPoll, BusyPollMiddleware
 from vplus_bridge.api.deps import require_token
 from vplus_bridge.api.limits import BodySizeLimit
 from vplus_bridge.api.routers import cells, health, plans, streams
@@ -47,6 +48,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         await run_in_threadpool(warm_up)  # the numba kernels, before the first request
         gc.freeze()
         yield
+        await app.state.busy_poll.stop()
         app.state.store.checkpoint()  # the store outlives a lifespan (tests rerun it)
 
     app = FastAPI(
@@ -57,6 +59,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.store = PlanStore(settings.database_path)
+    app.state.busy_poll = BusyPoll(settings.busy_poll_s)
     if settings.cells_file is not None:
         load_cells_file(app.state.store, settings.cells_file)
     errors.install(app)
@@ -68,4 +71,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(streams.router)  # authenticates in its handshake
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(ServerTiming)
+    if settings.busy_poll_s > 0:
+        app.add_middleware(BusyPollMiddleware, poll=app.state.busy_poll)
     return app

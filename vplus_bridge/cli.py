@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -40,9 +41,11 @@ def _serve(args: argparse.Namespace) -> int:
     from vplus_bridge.app import create_app
     from vplus_bridge.settings import Settings
 
-    overrides = {k: v for k, v in (("host", args.host), ("port", args.port)) if v is not None}
+    overrides: dict[str, Any] = {k: v for k, v in (("host", args.host), ("port", args.port)) if v is not None}
     if args.allow_insecure_bind:
         overrides["allow_insecure_bind"] = True
+    if args.busy_poll_s is not None:
+        overrides["busy_poll_s"] = args.busy_poll_s
     settings = Settings(**overrides)
     reason = check_bind(settings.host, settings.api_token is not None, settings.allow_insecure_bind)
     if reason:
@@ -64,6 +67,12 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--port", type=int, default=None, help="default 8000 (VPLUS_BRIDGE_PORT)")
     serve.add_argument(
         "--allow-insecure-bind", action="store_true", help="allow a non-loopback host without a token"
+    )
+    serve.add_argument(
+        "--busy-poll-s",
+        type=float,
+        default=None,
+        help="keep the loop awake this long after activity, one core busy (VPLUS_BRIDGE_BUSY_POLL_S; 0 = off)",
     )
     serve.add_argument("--log-level", default="info")
     serve.set_defaults(func=_serve)

@@ -31,6 +31,13 @@ class Settings(BaseSettings):
     max_angular_acceleration_rad_s2: float = Field(default=60.0, gt=0)
     stream_timeout_s: float = Field(default=30.0, gt=0, description="idle WebSocket stream timeout")
     stream_max_s: float = Field(default=30.0, gt=0, description="longest window a stream may collect")
+    busy_poll_s: float = Field(
+        default=0.0,
+        ge=0.0,
+        le=86_400.0,
+        description="keep the event loop awake this long after any request or stream message, "
+        "trading one busy core for the CPU's wake-up latency (0 = off)",
+    )
     cells_file: Path | None = Field(default=None, description="JSON {cell_id: cell config} loaded at start")
 
 

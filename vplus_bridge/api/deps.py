@@ -1,4 +1,4 @@
-"""Typed dependencies: settings, the plan store, authentication."""
+"""Typed dependencies: settings, the plan store, the busy poll, authentication."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request, WebSocket, status
 
+from vplus_bridge.api.busypoll import BusyPoll
 from vplus_bridge.settings import Settings
 from vplus_bridge.storage import PlanStore
 
@@ -20,8 +21,13 @@ async def get_store(request: Request) -> PlanStore:
     return request.app.state.store
 
 
+async def get_busy_poll(request: Request) -> BusyPoll:
+    return request.app.state.busy_poll
+
+
 SettingsDep = Annotated[Settings, Depends(get_app_settings)]
 StoreDep = Annotated[PlanStore, Depends(get_store)]
+BusyPollDep = Annotated[BusyPoll, Depends(get_busy_poll)]
 
 
 def token_ok(settings: Settings, authorization: str | None) -> bool:

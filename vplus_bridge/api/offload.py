@@ -9,19 +9,28 @@ answering health checks and streams meanwhile.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import ParamSpec, TypeVar
+from typing import Any, TypeVar
 
 from fastapi.concurrency import run_in_threadpool
+
+from vplus_bridge.api.busypoll import BusyPoll
 
 #: Windows up to this many samples are planned on the event loop.
 INLINE_MAX_SAMPLES = 20_000
 
-P = ParamSpec("P")
 R = TypeVar("R")
 
 
-async def run_sized(samples: int, fn: Callable[P, R], *args: P.args, **kwargs: P.kwargs) -> R:
-    """``fn(*args, **kwargs)`` inline for ``samples <= INLINE_MAX_SAMPLES``, else in the pool."""
+async def run_sized(samples: int, poll: BusyPoll | None, fn: Callable[..., R], *args: Any) -> R:
+    """``fn(*args)`` inline for ``samples <= INLINE_MAX_SAMPLES``, else in the pool."""
     if samples <= INLINE_MAX_SAMPLES:
-        return fn(*args, **kwargs)
-    return await run_in_threadpool(fn, *args, **kwargs)
+        return fn(*args)
+    return await in_pool(poll, fn, *args)
+
+
+async def in_pool(poll: BusyPoll | None, fn: Callable[..., R], *args: Any) -> R:
+    """``fn(*args)`` in the thread pool, with busy polling (if any) paused meanwhile."""
+    if poll is None:
+        return await run_in_threadpool(fn, *args)
+    with poll.paused():
+        return await run_in_threadpool(fn, *args)

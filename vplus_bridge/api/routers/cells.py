@@ -6,10 +6,10 @@ from datetime import UTC, datetime
 from typing import Any
 
 from fastapi import APIRouter, HTTPException, Path, Response, status
-from fastapi.concurrency import run_in_threadpool
 
-from vplus_bridge.api.deps import SettingsDep, StoreDep
+from vplus_bridge.api.deps import BusyPollDep, SettingsDep, StoreDep
 from vplus_bridge.api.fastjson import FastJSONRoute
+from vplus_bridge.api.offload import in_pool
 from vplus_bridge.api.schemas import CellConfig, DampOverrides
 from vplus_bridge.cell.client import ControllerError, EmulatorClient
 from vplus_bridge.cell.skill import run_skill
@@ -79,7 +79,11 @@ def _damp(
 
 @router.post("/{cell_id}/damp")
 async def damp(
-    cell_id: str, settings: SettingsDep, store: StoreDep, overrides: DampOverrides | None = None
+    cell_id: str,
+    settings: SettingsDep,
+    store: StoreDep,
+    poll: BusyPollDep,
+    overrides: DampOverrides | None = None,
 ) -> dict[str, Any]:
     """Run the damping skill on the cell now (right after a robot motion)."""
     found = store.get_cell(cell_id)
@@ -87,7 +91,7 @@ async def damp(
         raise HTTPException(status.HTTP_404_NOT_FOUND, detail=f"no cell {cell_id!r}")
     config = CellConfig.model_validate(found)
     try:
-        return await run_in_threadpool(_damp, cell_id, config, overrides or DampOverrides(), settings, store)
+        return await in_pool(poll, _damp, cell_id, config, overrides or DampOverrides(), settings, store)
     except ControllerError as err:
         raise HTTPException(
             status.HTTP_502_BAD_GATEWAY, detail=f"controller error during {err.phase}: {err.reason}"

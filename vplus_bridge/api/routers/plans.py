@@ -7,7 +7,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, HTTPException, Query, status
 from fastapi.responses import Response
 
-from vplus_bridge.api.deps import SettingsDep, StoreDep
+from vplus_bridge.api.deps import BusyPollDep, SettingsDep, StoreDep
 from vplus_bridge.api.fastjson import FastJSONRoute
 from vplus_bridge.api.offload import run_sized
 from vplus_bridge.api.schemas import PlanList, PlanRequest, PlanResponse
@@ -19,10 +19,12 @@ router = APIRouter(prefix="/v1/plans", tags=["plans"], route_class=FastJSONRoute
 
 
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=PlanResponse)
-async def create_plan(req: PlanRequest, settings: SettingsDep, store: StoreDep) -> dict[str, Any]:
+async def create_plan(
+    req: PlanRequest, settings: SettingsDep, store: StoreDep, poll: BusyPollDep
+) -> dict[str, Any]:
     """Estimate the oscillation in the wrench window and plan one adjustment motion."""
     samples = req.wrench.sample_count() + (req.wrench_wide.sample_count() if req.wrench_wide else 0)
-    return await run_sized(samples, _plan_and_store, req, settings, store)
+    return await run_sized(samples, poll, _plan_and_store, req, settings, store)
 
 
 def _plan_and_store(req: PlanRequest, settings: Settings, store: PlanStore) -> dict[str, Any]:

@@ -218,7 +218,7 @@ async def stream(ws: WebSocket) -> None:
             window_s = float(t[-1] - t[0])
             try:
                 planned, status, trigger = await run_sized(
-                    t.size, _plan_when_ready, req, t, w, settings, store
+                    t.size, ws.app.state.busy_poll, _plan_when_ready, req, t, w, settings, store
                 )
             except DampingError as err:
                 await _send_error(ws, err.field, err.reason, 1003)
