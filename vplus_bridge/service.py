@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import json
 import math
 import uuid
 from dataclasses import dataclass
 from datetime import UTC, datetime
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -30,6 +32,11 @@ class PlannedProgram:
     created_at: str
     response: dict[str, Any]
     program_text: str  # CR LF line ends
+
+    @cached_property
+    def response_json(self) -> str:
+        """The response as JSON text, made once for the store and a stream's plan message."""
+        return json.dumps(self.response, separators=(",", ":"))
 
 
 def wide_filter_of(req: PlanRequest) -> SensorFilter:
@@ -126,6 +133,10 @@ def _estimate_out(p: Plan) -> dict[str, Any]:
         "method": est.method,
         "phase_rad": q.phase_rad,
         "uncertainty": {k: float(v) for k, v in est.std.items() if math.isfinite(v)},
+        # optional fields present as null, as the response model writes them (a stream's plan
+        # message is this dict as it is; POST and GET go through the model)
+        "second_mode": None,
+        "sensed_workpiece": None,
     }
     second = p.second_mode or est.second_mode
     if second is not None:
@@ -261,4 +272,4 @@ def store_plan(store: PlanStore, planned: PlannedProgram, request: PlanRequest |
         else request.model_dump(mode="json", exclude={"wrench", "wrench_wide"})
     )
     name = str(record.get("program_name", planned.response["vplus"]["program_name"]))
-    store.put(planned.plan_id, planned.created_at, name, record, planned.response, planned.program_text)
+    store.put(planned.plan_id, planned.created_at, name, record, planned.response_json, planned.program_text)

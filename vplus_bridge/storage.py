@@ -152,14 +152,15 @@ class PlanStore:
         created_at: str,
         program_name: str,
         request: dict[str, Any],
-        response: dict[str, Any],
+        response: dict[str, Any] | str,
         program: str,
     ) -> None:
-        """Store a plan atomically: all of it or nothing."""
+        """Store a plan atomically: all of it or nothing (``response`` as a dict or JSON text)."""
+        response_text = response if isinstance(response, str) else json.dumps(response)
         with self._tx() as con:
             con.execute(
                 "INSERT INTO plans (id, created_at, program_name, request, response, program) VALUES (?, ?, ?, ?, ?, ?)",
-                (plan_id, created_at, program_name, json.dumps(request), json.dumps(response), program),
+                (plan_id, created_at, program_name, json.dumps(request), response_text, program),
             )
 
     def get(self, plan_id: str) -> dict[str, Any] | None:

@@ -21,7 +21,6 @@ from __future__ import annotations
 import asyncio
 import json
 import time
-from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
@@ -233,10 +232,10 @@ async def stream(ws: WebSocket) -> None:
                     {"type": "progress", "samples": int(t.size), "window_s": window_s, "status": status}
                 )
                 continue
-            body: dict[str, Any] = {"type": "plan", **planned.response}
-            body["trigger_time_s"] = trigger
-            body["latency_ms"] = (time.perf_counter() - received) * 1e3
-            await ws.send_json(body)
+            # the stored JSON text of the response, with the stream's fields in front
+            head = {"type": "plan", "trigger_time_s": trigger}
+            head["latency_ms"] = (time.perf_counter() - received) * 1e3
+            await ws.send_text(json.dumps(head, separators=(",", ":"))[:-1] + "," + planned.response_json[1:])
             await ws.close(code=1000)
             return
     except TimeoutError:
