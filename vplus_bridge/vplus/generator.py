@@ -17,7 +17,6 @@ All numbers are written with at most 4 decimals (V+ reals are 32-bit: ~7 signifi
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -44,13 +43,14 @@ def _f(x: float, digits: int = 4) -> str:
     return s[1:] if s[0] == "-" and not s.strip("-0.") else s
 
 
-_NEGATIVE_ZERO = re.compile(r"(?<![\d.])-(0\.0000)(?!\d)")
-
-
 def _row(values: Sequence[float]) -> str:
-    """``_f`` of each value, joined by ", ", in one formatting call (setpoint rows)."""
+    """``_f`` of each value, joined by ", ", in one formatting call (setpoint rows).
+
+    Every number has exactly four decimals and a ", " before the next, so "-0.0000" can only
+    be a whole negative zero: a plain replace removes its sign.
+    """
     text = ", ".join(["%.4f"] * len(values)) % tuple(values)
-    return _NEGATIVE_ZERO.sub(r"\1", text) if "-0.0000" in text else text
+    return text.replace("-0.0000", "0.0000")
 
 
 def _header(name: str, header: ProgramHeader) -> list[str]:
