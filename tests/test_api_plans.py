@@ -224,6 +224,14 @@ def test_limits(tmp_path: Path) -> None:
     with TestClient(create_app(s)) as c:
         r = c.post("/v1/plans", json=body(T, W))
         assert r.status_code == 422 and "at most 1000" in r.text
+        # the wide window (second-mode estimate) is held to the same limit
+        short = body(T[:800], W[:800])
+        short["wrench_wide"] = {"t0_s": float(T[0]), "sample_rate_hz": 1000.0, "samples": W.tolist()}
+        r = c.post("/v1/plans", json=short)
+        assert r.status_code == 422, r.text
+        (error,) = r.json()["detail"]
+        assert error["loc"] == ["body", "wrench_wide", "samples"]
+        assert error["msg"] == f"{T.size} samples; at most 1000 per window"
 
 
 def test_token(tmp_path: Path) -> None:

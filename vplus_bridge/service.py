@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from vplus_bridge.api.schemas import PlanRequest
+from vplus_bridge.api.schemas import PlanRequest, WrenchIn
 from vplus_bridge.core.errors import DampingError
 from vplus_bridge.core.estimate import SignalEstimate
 from vplus_bridge.core.filters import SensorFilter
@@ -67,13 +67,18 @@ def limits_of(settings: Settings) -> MotionLimits:
 
 
 def wrench_arrays(req: PlanRequest, settings: Settings) -> tuple[np.ndarray, np.ndarray]:
+    return window_arrays(req.wrench, "wrench", settings)
+
+
+def window_arrays(wrench: WrenchIn, field: str, settings: Settings) -> tuple[np.ndarray, np.ndarray]:
+    """Times (s) and samples (N, 6) of one window, held to ``settings.max_samples``."""
     try:
-        t, w = req.wrench.arrays()
+        t, w = wrench.arrays()
     except ValueError as err:
-        raise DampingError("wrench", str(err)) from err
+        raise DampingError(field, str(err)) from err
     if w.shape[0] > settings.max_samples:
         raise DampingError(
-            "wrench.samples", f"{w.shape[0]} samples; at most {settings.max_samples} per window"
+            f"{field}.samples", f"{w.shape[0]} samples; at most {settings.max_samples} per window"
         )
     return t, w
 
@@ -189,10 +194,7 @@ def plan_from_arrays(
 ) -> PlannedProgram:
     check_name(req.program_name)
     if wide is None and req.wrench_wide is not None:
-        try:
-            wide = req.wrench_wide.arrays()
-        except ValueError as err:
-            raise DampingError("wrench_wide", str(err)) from err
+        wide = window_arrays(req.wrench_wide, "wrench_wide", settings)
     p = run_plan(req, t, w, settings, estimate, wide)
     plan_id = uuid.uuid4().hex
     created = datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
