@@ -1,22 +1,29 @@
 """Latency of the bridge over real HTTP on 127.0.0.1 (uvicorn, one worker).
 
-    python -m benchmarks.speed [--requests 1000] [--clients 8] [--streams 100]
+    python -m benchmarks.speed [--requests 1000] [--clients 8] [--streams 100] [--busy-poll-s 1]
+
+Two server configurations, one after the other: ``default`` and ``busy_poll``
+(``VPLUS_BRIDGE_BUSY_POLL_S``; ``--busy-poll-s 0`` skips it). For each:
 
 - POST /v1/plans with a 2 s window at 1 kHz (2000 samples, JSON): median and p99 latency, at
-  the client and inside the server (its ``Server-Timing`` header); the same window as
-  ``f64le-base64`` data for comparison;
+  the client (httpx) and inside the server (its ``Server-Timing`` header); the same window as
+  ``f64le-base64`` data; the JSON POST again from a minimal HTTP/1.1 client (one keep-alive
+  socket, as wrk sends it), which leaves out the client library's own time;
 - throughput with 8 concurrent clients (each its own connection);
-- WS /v1/streams: latency from sending the triggering chunk to receiving the plan message
-  (client side), and the server's own processing latency (``latency_ms``).
+- WS /v1/streams at the sensor's pace (a 300-sample backlog, then a 20-sample chunk every
+  20 ms): latency from sending the triggering chunk to receiving the plan message (an asyncio
+  client), and the server's own processing latency (``latency_ms``).
 Writes benchmarks/results/speed.json. Targets: POST p99 <= 10 ms; stream p99 <= 5 ms.
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import base64
 import gc
 import json
+import socket
 import sys
 import tempfile
 import threading
@@ -25,12 +32,14 @@ from pathlib import Path
 
 import httpx
 import numpy as np
-from websockets.sync.client import connect
+from websockets.asyncio.client import connect
 
 from benchmarks.planning_latency import steel_window
 from vplus_bridge.demo.services import running
 
 RESULTS = Path(__file__).parent / "results"
+STREAM_CHUNK = 20  # samples per chunk: 20 ms at 1 kHz, sent at that pace
+STREAM_BACKLOG = 300  # samples in a stream's first chunk (not paced)
 
 
 def _body(t: np.ndarray, w: np.ndarray) -> dict:
@@ -84,80 +93,162 @@ def _stats(ms: list[float]) -> dict[str, float]:
     }
 
 
+def _raw_post_series(port: int, payload: bytes, n: int, label: str) -> dict[str, dict[str, float]]:
+    """The same POSTs from a minimal HTTP/1.1 client (one keep-alive socket, no client library),
+    as wrk would send them: what is left is the service and the loopback."""
+    request = (
+        f"POST /v1/plans HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nContent-Type: application/json\r\n"
+        f"Content-Length: {len(payload)}\r\n\r\n"
+    ).encode() + payload
+    ms, server = [], []
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as sock:
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        for i in range(n + 20):
+            t0 = time.perf_counter()
+            sock.sendall(request)
+            status, headers = _read_response(sock)
+            if i >= 20:
+                ms.append((time.perf_counter() - t0) * 1e3)
+                server.append(float(headers["server-timing"].split("dur=")[1]))
+            assert status == 201, status
+            if i % 50 == 0:
+                print(f"\r{label} {i}/{n}", end="", file=sys.stderr)
+    print(file=sys.stderr)
+    return {"client": _stats(ms), "server": _stats(server)}
+
+
+def _read_response(sock: socket.socket) -> tuple[int, dict[str, str]]:
+    buf = b""
+    while b"\r\n\r\n" not in buf:
+        chunk = sock.recv(65536)
+        if not chunk:
+            raise ConnectionError("the server closed the connection")
+        buf += chunk
+    head, _, rest = buf.partition(b"\r\n\r\n")
+    lines = head.decode("latin-1").split("\r\n")
+    headers = {k.strip().lower(): v.strip() for k, _, v in (line.partition(":") for line in lines[1:])}
+    length = int(headers["content-length"])
+    while len(rest) < length:
+        chunk = sock.recv(65536)
+        if not chunk:
+            raise ConnectionError("the server closed the connection")
+        rest += chunk
+    return int(lines[0].split()[1]), headers
+
+
+def _concurrent(url: str, payload: bytes, clients: int, per_client: int) -> dict[str, float | int]:
+    headers = {"content-type": "application/json"}
+    errors: list[str] = []
+
+    def client() -> None:
+        with httpx.Client(base_url=url, timeout=60) as c:
+            for _ in range(per_client):
+                r = c.post("/v1/plans", content=payload, headers=headers)
+                if r.status_code != 201:
+                    errors.append(r.text[:200])
+
+    threads = [threading.Thread(target=client) for _ in range(clients)]
+    t0 = time.perf_counter()
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join(timeout=600)
+    elapsed = time.perf_counter() - t0
+    total = clients * per_client
+    return {
+        "clients": clients,
+        "requests": total,
+        "seconds": elapsed,
+        "plans_per_s": total / elapsed,
+        "errors": len(errors),
+    }
+
+
+def _streams(port: int, t: np.ndarray, w: np.ndarray, n: int, label: str) -> dict[str, object]:
+    """``n`` streams from an asyncio client (one thread: the sync client hands every frame from
+    its reader thread to the caller, a second wake-up that is the client's, not the service's)."""
+    return asyncio.run(_streams_async(port, t, w, n, label))
+
+
+async def _streams_async(port: int, t: np.ndarray, w: np.ndarray, n: int, label: str) -> dict[str, object]:
+    header = _body(t, w)
+    header["wrench"] = {"t0_s": float(t[0]), "sample_rate_hz": 1000.0}
+    client_ms, server_ms = [], []
+    for k in range(n):
+        async with connect(f"ws://127.0.0.1:{port}/v1/streams", max_size=2**24) as ws:
+            await ws.send(json.dumps(header))
+            assert json.loads(await ws.recv())["type"] == "ready"
+            # what the sensor gave before the stream opened, in one chunk; then live chunks
+            await ws.send(_rows(t[:STREAM_BACKLOG], w[:STREAM_BACKLOG]))
+            assert json.loads(await ws.recv())["type"] == "progress"
+            for i in range(STREAM_BACKLOG, t.size, STREAM_CHUNK):
+                data = _rows(t[i : i + STREAM_CHUNK], w[i : i + STREAM_CHUNK])
+                t_send = time.perf_counter()
+                await ws.send(data)
+                reply = await ws.recv()
+                elapsed_ms = (time.perf_counter() - t_send) * 1e3
+                msg = json.loads(reply)
+                if msg["type"] == "plan":
+                    client_ms.append(elapsed_ms)
+                    server_ms.append(float(msg["latency_ms"]))
+                    break
+                assert msg["type"] == "progress", msg
+                # the sensor's pace: a chunk every STREAM_CHUNK samples at 1 kHz
+                await asyncio.sleep(max(0.0, STREAM_CHUNK / 1000.0 - (time.perf_counter() - t_send)))
+        print(f"\r{label} {k + 1}/{n}", end="", file=sys.stderr)
+    print(file=sys.stderr)
+    return {"chunk_samples": STREAM_CHUNK, "client": _stats(client_ms), "server": _stats(server_ms)}
+
+
+def _rows(t: np.ndarray, w: np.ndarray) -> bytes:
+    """A binary chunk: little-endian float64 rows ``t, fx, fy, fz, mx, my, mz``."""
+    return np.column_stack([t, w]).astype("<f8").tobytes()
+
+
+def _measure(url: str, args: argparse.Namespace, t: np.ndarray, w: np.ndarray, label: str) -> dict:
+    port = int(url.rsplit(":", 1)[1])
+    payload = json.dumps(_body(t, w)).encode()
+    out: dict[str, object] = {}
+    with httpx.Client(base_url=url, timeout=30) as c:
+        post = _post_series(c, payload, args.requests, f"{label}: POST")
+        b64 = json.dumps(_body_base64(t, w)).encode()
+        post_b64 = _post_series(c, b64, args.requests, f"{label}: POST base64")
+    raw = _raw_post_series(port, payload, args.requests, f"{label}: POST, minimal client")
+    out["post"] = {**post["client"], "server": post["server"]}
+    out["post_base64"] = {**post_b64["client"], "server": post_b64["server"]}
+    out["post_minimal_client"] = {**raw["client"], "server": raw["server"]}
+    out["concurrent"] = _concurrent(url, payload, args.clients, args.per_client)
+    out["stream"] = _streams(port, t, w, args.streams, f"{label}: stream")
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--requests", type=int, default=1000)
     ap.add_argument("--clients", type=int, default=8)
     ap.add_argument("--per-client", type=int, default=40)
     ap.add_argument("--streams", type=int, default=100)
+    ap.add_argument(
+        "--busy-poll-s", type=float, default=1.0, help="the second configuration's busy_poll_s (0: skip it)"
+    )
     args = ap.parse_args()
     t, w = steel_window()
-    payload = json.dumps(_body(t, w)).encode()
     tmp = tempfile.mkdtemp(prefix="vplus-bench-")
-    env = {"VPLUS_BRIDGE_DATABASE_PATH": str(Path(tmp) / "bench.sqlite3")}
     out: dict[str, object] = {
         "window": "2 s at 1 kHz (2000 x 6 samples, JSON)",
         "server": "uvicorn, 1 worker",
     }
+    configurations = {"default": {}}
+    if args.busy_poll_s > 0:
+        configurations["busy_poll"] = {"VPLUS_BRIDGE_BUSY_POLL_S": str(args.busy_poll_s)}
     # The harness's own full garbage collections (numpy, scipy, the emulator are loaded) would
     # stall it mid-request and show up in both its and the server's times: keep the loaded
     # modules out of them, as the service does.
     gc.freeze()
-    with running("vplus_bridge.cli", env, Path(tmp)) as url:
-        port = int(url.rsplit(":", 1)[1])
-        headers = {"content-type": "application/json"}
-        with httpx.Client(base_url=url, timeout=30) as c:
-            post = _post_series(c, payload, args.requests, "POST")
-            b64 = json.dumps(_body_base64(t, w)).encode()
-            post_b64 = _post_series(c, b64, args.requests, "POST base64")
-        out["post"] = {**post["client"], "server": post["server"]}
-        out["post_base64"] = {**post_b64["client"], "server": post_b64["server"]}
-
-        errors: list[str] = []
-
-        def client() -> None:
-            with httpx.Client(base_url=url, timeout=60) as c:
-                for _ in range(args.per_client):
-                    r = c.post("/v1/plans", content=payload, headers=headers)
-                    if r.status_code != 201:
-                        errors.append(r.text[:200])
-
-        threads = [threading.Thread(target=client) for _ in range(args.clients)]
-        t0 = time.perf_counter()
-        for th in threads:
-            th.start()
-        for th in threads:
-            th.join(timeout=600)
-        elapsed = time.perf_counter() - t0
-        total = args.clients * args.per_client
-        out["concurrent"] = {
-            "clients": args.clients,
-            "requests": total,
-            "seconds": elapsed,
-            "plans_per_s": total / elapsed,
-            "errors": len(errors),
-        }
-
-        header = _body(t, w)
-        header["wrench"] = {"t0_s": float(t[0]), "sample_rate_hz": 1000.0}
-        client_ms, server_ms = [], []
-        for k in range(args.streams):
-            with connect(f"ws://127.0.0.1:{port}/v1/streams", max_size=2**24) as ws:
-                ws.send(json.dumps(header))
-                assert json.loads(ws.recv())["type"] == "ready"
-                for i in range(0, t.size, 20):
-                    chunk = np.column_stack([t[i : i + 20], w[i : i + 20]]).astype("<f8").tobytes()
-                    t_send = time.perf_counter()
-                    ws.send(chunk)
-                    msg = json.loads(ws.recv())
-                    if msg["type"] == "plan":
-                        client_ms.append((time.perf_counter() - t_send) * 1e3)
-                        server_ms.append(float(msg["latency_ms"]))
-                        break
-                    assert msg["type"] == "progress", msg
-            print(f"\rstream {k + 1}/{args.streams}", end="", file=sys.stderr)
-        print(file=sys.stderr)
-        out["stream"] = {"chunk_samples": 20, "client": _stats(client_ms), "server": _stats(server_ms)}
+    for name, extra in configurations.items():
+        env = {"VPLUS_BRIDGE_DATABASE_PATH": str(Path(tmp) / f"bench-{name}.sqlite3"), **extra}
+        with running("vplus_bridge.cli", env, Path(tmp)) as url:
+            out[name] = {"env": extra, **_measure(url, args, t, w, name)}
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "speed.json").write_text(json.dumps(out, indent=2) + "\n")
     print(json.dumps(out, indent=2))
