@@ -73,7 +73,9 @@ def test_extrema_stream_triggers_on_the_third_extremum(client: TestClient, binar
     stored = client.get(f"/v1/plans/{plan['id']}")
     assert stored.status_code == 200
     # the plan message is the stored POST body plus the stream's own three fields
-    assert {k: v for k, v in plan.items() if k not in ("type", "trigger_time_s", "latency_ms")} == stored.json()
+    assert {
+        k: v for k, v in plan.items() if k not in ("type", "trigger_time_s", "latency_ms")
+    } == stored.json()
 
 
 def test_fit_stream_waits_for_a_reliable_fit(client: TestClient) -> None:
