@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from vplus_bridge.storage import PlanStore
+from vplus_bridge.storage import MAX_WAL_BYTES, PlanStore
 
 CHECKPOINT_WAIT_S = 10.0  # bounded wait for the background checkpoint
 PROGRAM_BYTES = 16_000  # one stored plan's program text here
@@ -46,7 +46,9 @@ def test_writers_never_checkpoint_and_close_does(tmp_path: Path) -> None:
 
 def test_the_background_thread_checkpoints(tmp_path: Path) -> None:
     path = tmp_path / "p.sqlite3"
-    with PlanStore(path, checkpoint_interval_s=0.05, checkpoint_quiet_s=0.05) as store:
+    with PlanStore(
+        path, checkpoint_interval_s=0.05, checkpoint_quiet_s=0.05, checkpoint_min_wal_bytes=0
+    ) as store:
         for i in range(40):
             _put(store, i)
         thread = store._checkpointer
@@ -100,4 +102,68 @@ def test_no_checkpoint_while_writes_keep_coming(tmp_path: Path) -> None:
         deadline = time.monotonic() + 0.2  # the thread looks 20 times meanwhile
         while time.monotonic() < deadline:
             assert path.stat().st_size < 100_000
+            time.sleep(0.01)
+
+
+def test_sparse_writes_wait_for_a_fuller_log_or_an_idle_store(tmp_path: Path) -> None:
+    """Gaps longer than the quiet time checkpoint only once the log holds the minimum; a store
+    idle for checkpoint_idle_s is checkpointed whatever the log's size."""
+    path = tmp_path / "p.sqlite3"
+    with PlanStore(
+        path,
+        checkpoint_interval_s=0.01,
+        checkpoint_quiet_s=0.02,
+        checkpoint_min_wal_bytes=2**30,  # never reached here
+        checkpoint_idle_s=1.5,
+    ) as store:
+        for i in range(10):
+            _put(store, i)
+            size = path.stat().st_size
+            end = time.monotonic() + 0.1  # five quiet times, the thread looks ten times
+            while time.monotonic() < end:
+                assert path.stat().st_size == size  # no checkpoint: the log is under the minimum
+                time.sleep(0.01)
+        assert path.stat().st_size < 10 * PROGRAM_BYTES
+        deadline = time.monotonic() + 1.5 + CHECKPOINT_WAIT_S
+        while path.stat().st_size < 10 * PROGRAM_BYTES and time.monotonic() < deadline:
+            time.sleep(0.02)  # polling a condition with a deadline
+        assert path.stat().st_size >= 10 * PROGRAM_BYTES  # the idle checkpoint came
+
+
+def test_checkpoint_policy(tmp_path: Path) -> None:
+    """When the background thread checkpoints, by time since the last write and log size."""
+    with PlanStore(
+        tmp_path / "p.sqlite3", checkpoint_quiet_s=0.25, checkpoint_min_wal_bytes=1000, checkpoint_idle_s=30.0
+    ) as store:
+        due = store._due
+        assert not due(0.1, 10**6)  # writes keep coming
+        assert due(0.1, MAX_WAL_BYTES)  # ... unless the log is full
+        assert not due(1.0, 999)  # a gap, but a small log
+        assert due(1.0, 1000)  # a gap and the minimum
+        assert due(30.0, 1)  # idle: whatever the size
+
+
+def test_after_a_checkpoint_the_log_counts_from_zero(tmp_path: Path) -> None:
+    """The log file keeps its size after a checkpoint; what is written since counts, not it."""
+    path = tmp_path / "p.sqlite3"
+    wal = tmp_path / "p.sqlite3-wal"
+    with PlanStore(
+        path,
+        checkpoint_interval_s=0.01,
+        checkpoint_quiet_s=0.02,
+        checkpoint_min_wal_bytes=8 * PROGRAM_BYTES,
+        checkpoint_idle_s=3600.0,
+    ) as store:
+        for i in range(10):  # over the minimum: the first gap checkpoints
+            _put(store, i)
+        deadline = time.monotonic() + CHECKPOINT_WAIT_S
+        while path.stat().st_size < 10 * PROGRAM_BYTES and time.monotonic() < deadline:
+            time.sleep(0.02)  # polling a condition with a deadline
+        assert path.stat().st_size >= 10 * PROGRAM_BYTES
+        assert wal.stat().st_size >= 8 * PROGRAM_BYTES  # the file did not shrink
+        size = path.stat().st_size
+        _put(store, 10)  # one plan: under the minimum again
+        end = time.monotonic() + 0.2  # ten quiet times
+        while time.monotonic() < end:
+            assert path.stat().st_size == size  # no checkpoint for it
             time.sleep(0.01)
