@@ -222,7 +222,7 @@ def _measure(url: str, args: argparse.Namespace, t: np.ndarray, w: np.ndarray, l
     return out
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> dict[str, object]:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--requests", type=int, default=1000)
     ap.add_argument("--clients", type=int, default=8)
@@ -231,7 +231,8 @@ def main() -> None:
     ap.add_argument(
         "--busy-poll-s", type=float, default=1.0, help="the second configuration's busy_poll_s (0: skip it)"
     )
-    args = ap.parse_args()
+    ap.add_argument("--out", type=Path, default=RESULTS / "speed.json", help="the results file")
+    args = ap.parse_args(argv)
     t, w = steel_window()
     tmp = tempfile.mkdtemp(prefix="vplus-bench-")
     out: dict[str, object] = {
@@ -249,9 +250,10 @@ def main() -> None:
         env = {"VPLUS_BRIDGE_DATABASE_PATH": str(Path(tmp) / f"bench-{name}.sqlite3"), **extra}
         with running("vplus_bridge.cli", env, Path(tmp)) as url:
             out[name] = {"env": extra, **_measure(url, args, t, w, name)}
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "speed.json").write_text(json.dumps(out, indent=2) + "\n")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(out, indent=2) + "\n")
     print(json.dumps(out, indent=2))
+    return out
 
 
 if __name__ == "__main__":

@@ -1,0 +1,38 @@
+"""Smoke version of benchmarks/speed.py: a few requests and streams against both servers.
+
+The figures themselves are the benchmark's; here: the harness runs, every request succeeds,
+and the times are consistent (the service's own time fits inside the client's).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from benchmarks.speed import main
+
+REQUESTS, STREAMS = 5, 2
+
+
+def test_speed_benchmark_smoke(tmp_path: Path) -> None:
+    out_file = tmp_path / "speed.json"
+    out = main(
+        [
+            "--requests", str(REQUESTS), "--clients", "2", "--per-client", "2",
+            "--streams", str(STREAMS), "--busy-poll-s", "0.5", "--out", str(out_file),
+        ]
+    )  # fmt: skip
+    assert json.loads(out_file.read_text()) == out
+    for name in ("default", "busy_poll"):
+        run = out[name]
+        assert isinstance(run, dict)
+        for series in ("post", "post_base64", "post_minimal_client"):
+            stats = run[series]
+            assert stats["n"] == REQUESTS and stats["server"]["n"] == REQUESTS
+            assert 0 < stats["server"]["median_ms"] <= stats["median_ms"]  # inside the client's time
+            assert stats["median_ms"] <= stats["p99_ms"] <= stats["max_ms"]
+        assert run["concurrent"]["errors"] == 0 and run["concurrent"]["requests"] == 4
+        stream = run["stream"]
+        assert stream["client"]["n"] == STREAMS and stream["server"]["n"] == STREAMS
+        assert 0 < stream["server"]["max_ms"] <= stream["client"]["max_ms"]
+    assert out["busy_poll"]["env"] == {"VPLUS_BRIDGE_BUSY_POLL_S": "0.5"}
