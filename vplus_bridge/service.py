@@ -66,10 +66,6 @@ def limits_of(settings: Settings) -> MotionLimits:
     )
 
 
-def wrench_arrays(req: PlanRequest, settings: Settings) -> tuple[np.ndarray, np.ndarray]:
-    return window_arrays(req.wrench, "wrench", settings)
-
-
 def window_arrays(wrench: WrenchIn, field: str, settings: Settings) -> tuple[np.ndarray, np.ndarray]:
     """Times (s) and samples (N, 6) of one window, held to ``settings.max_samples``."""
     try:
@@ -180,7 +176,7 @@ def _header(plan_id: str, created: str, req: PlanRequest, p: Plan) -> ProgramHea
 def make_plan(req: PlanRequest, settings: Settings) -> PlannedProgram:
     """Plan, program and setpoints for one request; raises DampingError on bad input."""
     check_name(req.program_name)
-    t, w = wrench_arrays(req, settings)
+    t, w = window_arrays(req.wrench, "wrench", settings)
     return plan_from_arrays(req, t, w, settings)
 
 
