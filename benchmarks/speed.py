@@ -1,9 +1,12 @@
 """Latency of the bridge over real HTTP on 127.0.0.1 (uvicorn, one worker).
 
     python -m benchmarks.speed [--requests 1000] [--clients 8] [--streams 100] [--busy-poll-s 1]
+                               [--configs default,busy_poll,spin_idle,spin_idle_busy_poll]
 
-Two server configurations, one after the other: ``default`` and ``busy_poll``
-(``VPLUS_BRIDGE_BUSY_POLL_S``; ``--busy-poll-s 0`` skips it). For each:
+Up to four server configurations, one after the other (about 1.7 min each): ``default``;
+``busy_poll`` (``VPLUS_BRIDGE_BUSY_POLL_S``; ``--busy-poll-s 0`` skips the two that use it);
+``spin_idle`` (``VPLUS_BRIDGE_SPIN_IDLE_CPUS``: a SCHED_IDLE spinner on every CPU, so the
+client's CPU stays awake as well); ``spin_idle_busy_poll`` (both). For each:
 
 - POST /v1/plans with a 2 s window at 1 kHz (2000 samples, JSON): median and p99 latency, at
   the client (httpx) and inside the server (its ``Server-Timing`` header); the same window as
@@ -40,6 +43,7 @@ from vplus_bridge.demo.services import running
 RESULTS = Path(__file__).parent / "results"
 STREAM_CHUNK = 20  # samples per chunk: 20 ms at 1 kHz, sent at that pace
 STREAM_BACKLOG = 300  # samples in a stream's first chunk (not paced)
+CONFIGURATIONS = ("default", "busy_poll", "spin_idle", "spin_idle_busy_poll")
 
 
 def _body(t: np.ndarray, w: np.ndarray) -> dict:
@@ -231,17 +235,34 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     ap.add_argument(
         "--busy-poll-s", type=float, default=1.0, help="the second configuration's busy_poll_s (0: skip it)"
     )
+    ap.add_argument(
+        "--configs",
+        default=",".join(CONFIGURATIONS),
+        help=f"comma-separated server configurations, from {', '.join(CONFIGURATIONS)}",
+    )
     ap.add_argument("--out", type=Path, default=RESULTS / "speed.json", help="the results file")
     args = ap.parse_args(argv)
+    names = [n for n in args.configs.split(",") if n]
+    unknown = sorted(set(names) - set(CONFIGURATIONS))
+    if unknown:
+        ap.error(f"unknown configuration(s) {', '.join(unknown)}; known: {', '.join(CONFIGURATIONS)}")
     t, w = steel_window()
     tmp = tempfile.mkdtemp(prefix="vplus-bench-")
     out: dict[str, object] = {
         "window": "2 s at 1 kHz (2000 x 6 samples, JSON)",
         "server": "uvicorn, 1 worker",
     }
-    configurations = {"default": {}}
-    if args.busy_poll_s > 0:
-        configurations["busy_poll"] = {"VPLUS_BRIDGE_BUSY_POLL_S": str(args.busy_poll_s)}
+    busy = {"VPLUS_BRIDGE_BUSY_POLL_S": str(args.busy_poll_s)}
+    spin = {"VPLUS_BRIDGE_SPIN_IDLE_CPUS": "true"}
+    envs: dict[str, dict[str, str]] = {
+        "default": {},
+        "busy_poll": busy,
+        "spin_idle": spin,
+        "spin_idle_busy_poll": {**spin, **busy},
+    }
+    configurations = {
+        n: envs[n] for n in names if args.busy_poll_s > 0 or "VPLUS_BRIDGE_BUSY_POLL_S" not in envs[n]
+    }
     # The harness's own full garbage collections (numpy, scipy, the emulator are loaded) would
     # stall it mid-request and show up in both its and the server's times: keep the loaded
     # modules out of them, as the service does.

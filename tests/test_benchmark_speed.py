@@ -1,4 +1,4 @@
-"""Smoke version of benchmarks/speed.py: a few requests and streams against both servers.
+"""Smoke version of benchmarks/speed.py: a few requests and streams against each server.
 
 The figures themselves are the benchmark's; here: the harness runs, every request succeeds,
 and the times are consistent (the service's own time fits inside the client's).
@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+
+import pytest
 
 from benchmarks.speed import main
 
@@ -23,7 +25,8 @@ def test_speed_benchmark_smoke(tmp_path: Path) -> None:
         ]
     )  # fmt: skip
     assert json.loads(out_file.read_text()) == out
-    for name in ("default", "busy_poll"):
+    assert list(out)[2:] == ["default", "busy_poll", "spin_idle", "spin_idle_busy_poll"]
+    for name in ("default", "busy_poll", "spin_idle", "spin_idle_busy_poll"):
         run = out[name]
         assert isinstance(run, dict)
         for series in ("post", "post_base64", "post_minimal_client"):
@@ -36,3 +39,12 @@ def test_speed_benchmark_smoke(tmp_path: Path) -> None:
         assert stream["client"]["n"] == STREAMS and stream["server"]["n"] == STREAMS
         assert 0 < stream["server"]["max_ms"] <= stream["client"]["max_ms"]
     assert out["busy_poll"]["env"] == {"VPLUS_BRIDGE_BUSY_POLL_S": "0.5"}
+    assert out["spin_idle_busy_poll"]["env"] == {
+        "VPLUS_BRIDGE_SPIN_IDLE_CPUS": "true",
+        "VPLUS_BRIDGE_BUSY_POLL_S": "0.5",
+    }
+
+
+def test_speed_benchmark_refuses_an_unknown_configuration() -> None:
+    with pytest.raises(SystemExit):
+        main(["--configs", "default,turbo", "--out", "/nonexistent/never-written.json"])

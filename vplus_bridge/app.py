@@ -15,6 +15,7 @@ from vplus_bridge import __version__
 from vplus_bridge.api import errors
 from vplus_bridge.api.busypoll import BusyPoll, BusyPollMiddleware
 from vplus_bridge.api.deps import require_token
+from vplus_bridge.api.idlespin import IdleSpinners
 from vplus_bridge.api.limits import BodySizeLimit
 from vplus_bridge.api.routers import cells, health, plans, streams
 from vplus_bridge.api.timing import ServerTiming
@@ -47,9 +48,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
         await run_in_threadpool(warm_up)  # the numba kernels, before the first request
         gc.freeze()
-        yield
-        await app.state.busy_poll.stop()
-        app.state.store.checkpoint()  # the store outlives a lifespan (tests rerun it)
+        spinners: IdleSpinners = app.state.idle_spinners
+        if settings.spin_idle_cpus:
+            spinners.start()  # IdleSpinError (why not here) fails the start-up
+        try:
+            yield
+        finally:
+            spinners.stop()
+            await app.state.busy_poll.stop()
+            app.state.store.checkpoint()  # the store outlives a lifespan (tests rerun it)
 
     app = FastAPI(
         title="vplus-bridge",
@@ -60,6 +67,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.store = PlanStore(settings.database_path)
     app.state.busy_poll = BusyPoll(settings.busy_poll_s)
+    app.state.idle_spinners = IdleSpinners()
     if settings.cells_file is not None:
         load_cells_file(app.state.store, settings.cells_file)
     errors.install(app)

@@ -38,6 +38,7 @@ def check_bind(host: str, has_token: bool, allow_insecure: bool) -> str | None:
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from vplus_bridge.api.idlespin import unavailable_reason
     from vplus_bridge.app import create_app
     from vplus_bridge.settings import Settings
 
@@ -46,8 +47,12 @@ def _serve(args: argparse.Namespace) -> int:
         overrides["allow_insecure_bind"] = True
     if args.busy_poll_s is not None:
         overrides["busy_poll_s"] = args.busy_poll_s
+    if args.spin_idle_cpus:
+        overrides["spin_idle_cpus"] = True
     settings = Settings(**overrides)
     reason = check_bind(settings.host, settings.api_token is not None, settings.allow_insecure_bind)
+    if reason is None and settings.spin_idle_cpus:
+        reason = unavailable_reason()
     if reason:
         print(f"vplus-bridge: {reason}", file=sys.stderr)
         return 2
@@ -73,6 +78,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="keep the loop awake this long after activity, one core busy (VPLUS_BRIDGE_BUSY_POLL_S; 0 = off)",
+    )
+    serve.add_argument(
+        "--spin-idle-cpus",
+        action="store_true",
+        help="keep every CPU out of its sleep states with SCHED_IDLE spinners (VPLUS_BRIDGE_SPIN_IDLE_CPUS)",
     )
     serve.add_argument("--log-level", default="info")
     serve.set_defaults(func=_serve)

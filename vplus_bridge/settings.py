@@ -38,6 +38,11 @@ class Settings(BaseSettings):
         description="keep the event loop awake this long after any request or stream message, "
         "trading one busy core for the CPU's wake-up latency (0 = off)",
     )
+    spin_idle_cpus: bool = Field(
+        default=False,
+        description="run a SCHED_IDLE spinner process on every CPU the service may use, so no CPU "
+        "sleeps between requests (Linux, no CPU quota; every CPU then shows 100 % busy)",
+    )
     cells_file: Path | None = Field(default=None, description="JSON {cell_id: cell config} loaded at start")
 
 
