@@ -15,7 +15,8 @@ client's CPU stays awake as well); ``spin_idle_busy_poll`` (both). For each:
 - throughput with 8 concurrent clients (each its own connection);
 - WS /v1/streams at the sensor's pace (a 300-sample backlog, then a 20-sample chunk every
   20 ms): latency from sending the triggering chunk to receiving the plan message (an asyncio
-  client), and the server's own processing latency (``latency_ms``).
+  client), and the server's own processing latency (``latency_ms``);
+- the share of CPU time the host took from this VM meanwhile (``steal_fraction``, Linux).
 Writes benchmarks/results/speed.json. Targets: POST p99 <= 10 ms; stream p99 <= 5 ms.
 """
 
@@ -204,6 +205,23 @@ async def _streams_async(port: int, t: np.ndarray, w: np.ndarray, n: int, label:
     return {"chunk_samples": STREAM_CHUNK, "client": _stats(client_ms), "server": _stats(server_ms)}
 
 
+def _cpu_ticks() -> tuple[int, int] | None:
+    """(steal, total) CPU ticks of the machine so far (Linux ``/proc/stat``), or None."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
+    except OSError:
+        return None
+    ticks = [int(x) for x in fields[:8]]  # user nice system idle iowait irq softirq steal
+    return ticks[7], sum(ticks)
+
+
+def _steal_fraction(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float | None:
+    """The share of the CPUs' time the host took from this VM between two readings."""
+    if before is None or after is None or after[1] == before[1]:
+        return None
+    return (after[0] - before[0]) / (after[1] - before[1])
+
+
 def _rows(t: np.ndarray, w: np.ndarray) -> bytes:
     """A binary chunk: little-endian float64 rows ``t, fx, fy, fz, mx, my, mz``."""
     return np.column_stack([t, w]).astype("<f8").tobytes()
@@ -270,7 +288,9 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     for name, extra in configurations.items():
         env = {"VPLUS_BRIDGE_DATABASE_PATH": str(Path(tmp) / f"bench-{name}.sqlite3"), **extra}
         with running("vplus_bridge.cli", env, Path(tmp)) as url:
-            out[name] = {"env": extra, **_measure(url, args, t, w, name)}
+            before = _cpu_ticks()
+            measured = _measure(url, args, t, w, name)
+            out[name] = {"env": extra, "steal_fraction": _steal_fraction(before, _cpu_ticks()), **measured}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=2) + "\n")
     print(json.dumps(out, indent=2))

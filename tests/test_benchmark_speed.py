@@ -35,6 +35,7 @@ def test_speed_benchmark_smoke(tmp_path: Path) -> None:
             assert 0 < stats["server"]["median_ms"] <= stats["median_ms"]  # inside the client's time
             assert stats["median_ms"] <= stats["p99_ms"] <= stats["max_ms"]
         assert run["concurrent"]["errors"] == 0 and run["concurrent"]["requests"] == 4
+        assert run["steal_fraction"] is None or 0.0 <= run["steal_fraction"] < 1.0
         stream = run["stream"]
         assert stream["client"]["n"] == STREAMS and stream["server"]["n"] == STREAMS
         assert 0 < stream["server"]["max_ms"] <= stream["client"]["max_ms"]
