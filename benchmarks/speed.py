@@ -1,12 +1,13 @@
 """Latency of the bridge over real HTTP on 127.0.0.1 (uvicorn, one worker).
 
     python -m benchmarks.speed [--requests 1000] [--clients 8] [--streams 100] [--busy-poll-s 1]
-                               [--configs default,busy_poll,spin_idle,spin_idle_busy_poll]
+                               [--configs default,busy_poll,no_idle_spin,no_idle_spin_busy_poll]
 
-Up to four server configurations, one after the other (about 1.7 min each): ``default``;
-``busy_poll`` (``VPLUS_BRIDGE_BUSY_POLL_S``; ``--busy-poll-s 0`` skips the two that use it);
-``spin_idle`` (``VPLUS_BRIDGE_SPIN_IDLE_CPUS``: a SCHED_IDLE spinner on every CPU, so the
-client's CPU stays awake as well); ``spin_idle_busy_poll`` (both). For each:
+Up to four server configurations, one after the other (about 1.7 min each): ``default`` (idle
+spinners for 1 s after activity, ``VPLUS_BRIDGE_IDLE_SPIN_S``; they keep the client's CPU awake
+as well); ``busy_poll`` (and ``VPLUS_BRIDGE_BUSY_POLL_S``; ``--busy-poll-s 0`` skips the two
+that use it); ``no_idle_spin`` (``VPLUS_BRIDGE_IDLE_SPIN_S=0``, the CPUs sleep when idle);
+``no_idle_spin_busy_poll`` (busy polling alone). For each:
 
 - POST /v1/plans with a 2 s window at 1 kHz (2000 samples, JSON): median and p99 latency, at
   the client (httpx) and inside the server (its ``Server-Timing`` header); the same window as
@@ -44,7 +45,7 @@ from vplus_bridge.demo.services import running
 RESULTS = Path(__file__).parent / "results"
 STREAM_CHUNK = 20  # samples per chunk: 20 ms at 1 kHz, sent at that pace
 STREAM_BACKLOG = 300  # samples in a stream's first chunk (not paced)
-CONFIGURATIONS = ("default", "busy_poll", "spin_idle", "spin_idle_busy_poll")
+CONFIGURATIONS = ("default", "busy_poll", "no_idle_spin", "no_idle_spin_busy_poll")
 
 
 def _body(t: np.ndarray, w: np.ndarray) -> dict:
@@ -271,12 +272,12 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         "server": "uvicorn, 1 worker",
     }
     busy = {"VPLUS_BRIDGE_BUSY_POLL_S": str(args.busy_poll_s)}
-    spin = {"VPLUS_BRIDGE_SPIN_IDLE_CPUS": "true"}
+    no_spin = {"VPLUS_BRIDGE_IDLE_SPIN_S": "0"}
     envs: dict[str, dict[str, str]] = {
         "default": {},
         "busy_poll": busy,
-        "spin_idle": spin,
-        "spin_idle_busy_poll": {**spin, **busy},
+        "no_idle_spin": no_spin,
+        "no_idle_spin_busy_poll": {**no_spin, **busy},
     }
     configurations = {
         n: envs[n] for n in names if args.busy_poll_s > 0 or "VPLUS_BRIDGE_BUSY_POLL_S" not in envs[n]

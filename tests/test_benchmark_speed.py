@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.speed import main
+from benchmarks.speed import CONFIGURATIONS, main
 
 REQUESTS, STREAMS = 5, 2
 
@@ -25,8 +25,8 @@ def test_speed_benchmark_smoke(tmp_path: Path) -> None:
         ]
     )  # fmt: skip
     assert json.loads(out_file.read_text()) == out
-    assert list(out)[2:] == ["default", "busy_poll", "spin_idle", "spin_idle_busy_poll"]
-    for name in ("default", "busy_poll", "spin_idle", "spin_idle_busy_poll"):
+    assert list(out)[2:] == list(CONFIGURATIONS)
+    for name in CONFIGURATIONS:
         run = out[name]
         assert isinstance(run, dict)
         for series in ("post", "post_base64", "post_minimal_client"):
@@ -40,8 +40,8 @@ def test_speed_benchmark_smoke(tmp_path: Path) -> None:
         assert stream["client"]["n"] == STREAMS and stream["server"]["n"] == STREAMS
         assert 0 < stream["server"]["max_ms"] <= stream["client"]["max_ms"]
     assert out["busy_poll"]["env"] == {"VPLUS_BRIDGE_BUSY_POLL_S": "0.5"}
-    assert out["spin_idle_busy_poll"]["env"] == {
-        "VPLUS_BRIDGE_SPIN_IDLE_CPUS": "true",
+    assert out["no_idle_spin_busy_poll"]["env"] == {
+        "VPLUS_BRIDGE_IDLE_SPIN_S": "0",
         "VPLUS_BRIDGE_BUSY_POLL_S": "0.5",
     }
 

@@ -1,7 +1,10 @@
-"""Opt-in idle spinners: one SCHED_IDLE process per CPU, refused under a quota, gone with the service."""
+"""Idle spinners: one SCHED_IDLE process per CPU, spinning after activity, parked otherwise,
+refused under a quota, gone with the service."""
 
 from __future__ import annotations
 
+import asyncio
+import logging
 import os
 import signal
 import subprocess
@@ -10,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+from api_support import body, steel_window
 from fastapi.testclient import TestClient
 
 from vplus_bridge.api import idlespin
@@ -19,8 +23,12 @@ from vplus_bridge.cli import build_parser, main
 from vplus_bridge.settings import Settings
 
 linux_only = pytest.mark.skipif(not hasattr(os, "SCHED_IDLE"), reason="SCHED_IDLE is Linux only")
-#: How long a killed service's spinners may take to go (s); they are killed by the kernel.
+#: How long a stopped or killed service's spinners may take to go (s): they exit at idle
+#: priority, so on a busy CPU their exit waits for a gap.
 GONE_WITHIN_S = 10.0
+#: How long a spinner may take to pick up a spin or park command (s): it reads its pipe every
+#: few milliseconds while spinning; parked, it blocks on it.
+COMMAND_WITHIN_S = 5.0
 
 
 def _gone(pid: int) -> bool:
@@ -38,6 +46,20 @@ def _wait_gone(pids: list[int], timeout_s: float = GONE_WITHIN_S) -> bool:
         if all(_gone(p) for p in pids):
             return True
         time.sleep(0.05)
+    return False
+
+
+def _state(pid: int) -> str:
+    """The process's scheduler state: R (running or runnable) while it spins, S parked."""
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+
+
+def _wait_states(pids: list[int], states: str, timeout_s: float = COMMAND_WITHIN_S) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if all(_state(p) in states for p in pids):
+            return True
+        time.sleep(0.01)
     return False
 
 
@@ -73,38 +95,75 @@ def test_refused_under_a_quota_and_nothing_is_started(tmp_path: Path) -> None:
     proc_cgroup = _tree(tmp_path, {"self-cgroup": "0::/\n"}) / "self-cgroup"
     reason = unavailable_reason(proc_cgroup, root)
     assert reason is not None and "CPU quota" in reason and "100000 100000" in reason
-    spinners = IdleSpinners(proc_cgroup=proc_cgroup, cgroup_root=root)
+    spinners = IdleSpinners(1.0, proc_cgroup=proc_cgroup, cgroup_root=root)
     with pytest.raises(IdleSpinError, match="CPU quota"):
         spinners.start()
     assert spinners.pids == [] and not spinners.running
 
 
 @linux_only
-def test_one_idle_priority_spinner_pinned_per_cpu_and_stop_reaps_them() -> None:
+def test_one_idle_priority_spinner_pinned_per_cpu_parked_until_touched() -> None:
     cpus = sorted(os.sched_getaffinity(0))
-    with IdleSpinners() as spinners:
+    now = [0.0]
+
+    async def main(spinners: IdleSpinners) -> None:
+        pids = spinners.pids
+        assert _wait_states(pids, "S"), "a new spinner must start parked"
+        spinners.touch()
+        assert spinners.spinning and spinners.spins == 1
+        assert _wait_states(pids, "R"), "touched spinners spin"
+        now[0] = 0.5
+        spinners.touch()  # extends the hold to 1.5 s: no second spin command
+        assert spinners.spins == 1
+        now[0] = 1.4
+        await asyncio.sleep(0)  # the parker sees 0.1 s left and sleeps
+        assert spinners.spinning
+        now[0] = 1.6
+        await asyncio.sleep(0.15)
+        assert not spinners.spinning
+        assert _wait_states(pids, "S"), "spinners park after the hold"
+
+    with IdleSpinners(1.0, clock=lambda: now[0]) as spinners:
         pids = spinners.pids
         assert len(pids) == len(cpus) and spinners.running
         assert [os.sched_getscheduler(p) for p in pids] == [os.SCHED_IDLE] * len(cpus)
         assert [os.sched_getaffinity(p) for p in pids] == [{c} for c in cpus]
         spinners.start()  # idempotent
         assert spinners.pids == pids
+        asyncio.run(main(spinners))
     assert not spinners.running and spinners.pids == []
-    assert all(_gone(p) for p in pids)
+    assert _wait_gone(pids)
+
+
+def test_touch_is_a_no_op_before_start_and_when_off() -> None:
+    async def main() -> None:
+        never_started = IdleSpinners(1.0)
+        never_started.touch()
+        assert not never_started.spinning and never_started.spins == 0
+        off = IdleSpinners(0.0, cpus=[0])
+        off.touch()
+        assert not off.spinning
+
+    asyncio.run(main())
+    with pytest.raises(ValueError, match="hold_s"):
+        IdleSpinners(-1.0)
 
 
 @linux_only
 def test_spinners_die_with_a_killed_service() -> None:
     code = (
+        "import asyncio, time\n"
         "from vplus_bridge.api.idlespin import IdleSpinners\n"
-        "import sys, time\n"
-        "s = IdleSpinners(cpus=[0]); s.start(); print(*s.pids, flush=True); time.sleep(60)\n"
+        "s = IdleSpinners(60.0, cpus=[0]); s.start()\n"
+        "async def go():\n"
+        "    s.touch(); print(*s.pids, flush=True); await asyncio.sleep(60)\n"
+        "asyncio.run(go())\n"
     )
     service = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         assert service.stdout is not None
         pids = [int(x) for x in service.stdout.readline().split()]
-        assert len(pids) == 1 and not _gone(pids[0])
+        assert len(pids) == 1 and _wait_states(pids, "R")  # spinning when the service dies
     finally:
         service.send_signal(signal.SIGKILL)  # no cleanup code runs
         service.wait()
@@ -112,38 +171,65 @@ def test_spinners_die_with_a_killed_service() -> None:
 
 
 @linux_only
-def test_app_lifespan_starts_and_stops_the_spinners(tmp_path: Path) -> None:
-    app = create_app(Settings(database_path=tmp_path / "p.sqlite3", spin_idle_cpus=True))
+def test_the_app_starts_them_requests_spin_them_and_shutdown_stops_them(tmp_path: Path) -> None:
+    t, w = steel_window()
+    app = create_app(Settings(database_path=tmp_path / "p.sqlite3", idle_spin_s=60.0))
     spinners: IdleSpinners = app.state.idle_spinners
     assert not spinners.running
     with TestClient(app) as c:
         assert spinners.running and len(spinners.pids) == len(os.sched_getaffinity(0))
-        assert c.get("/healthz").status_code == 200
+        assert not spinners.spinning  # nothing has happened yet
+        assert c.post("/v1/plans", json=body(t, w)).status_code == 201
+        assert spinners.spinning and spinners.spins == 1
         pids = spinners.pids
-    assert not spinners.running and all(_gone(p) for p in pids)
+    assert not spinners.running and _wait_gone(pids)
 
 
-def test_off_by_default(tmp_path: Path) -> None:
-    assert Settings().spin_idle_cpus is False
-    app = create_app(Settings(database_path=tmp_path / "p.sqlite3"))
-    with TestClient(app):
+def test_on_by_default_and_off_with_zero(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("VPLUS_BRIDGE_IDLE_SPIN_S", raising=False)
+    assert Settings().idle_spin_s == 1.0
+    app = create_app(Settings(database_path=tmp_path / "p.sqlite3", idle_spin_s=0.0))
+    with TestClient(app) as c:
+        assert c.get("/healthz").status_code == 200
+        assert app.state.idle_spinners.pids == [] and not app.state.idle_spinners.spinning
+
+
+def test_a_default_that_cannot_run_only_warns(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    monkeypatch.delenv("VPLUS_BRIDGE_IDLE_SPIN_S", raising=False)
+    monkeypatch.setattr(idlespin, "unavailable_reason", lambda *a: "no SCHED_IDLE on this test's machine")
+    app = create_app(Settings(database_path=tmp_path / "p.sqlite3"))  # the default, not asked for
+    with caplog.at_level(logging.WARNING, logger="vplus_bridge"), TestClient(app) as c:
+        assert c.get("/healthz").status_code == 200
         assert app.state.idle_spinners.pids == []
+    assert "idle spinners off: no SCHED_IDLE on this test's machine" in caplog.text
 
 
-def test_settings_and_cli_carry_spin_idle_cpus(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setenv("VPLUS_BRIDGE_SPIN_IDLE_CPUS", "true")
-    assert Settings().spin_idle_cpus is True
-    assert build_parser().parse_args(["serve", "--spin-idle-cpus"]).spin_idle_cpus is True
-    assert build_parser().parse_args(["serve"]).spin_idle_cpus is False
+def test_an_explicit_setting_that_cannot_run_fails_the_start_up(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(idlespin, "unavailable_reason", lambda *a: "no SCHED_IDLE on this test's machine")
+    app = create_app(Settings(database_path=tmp_path / "p.sqlite3", idle_spin_s=1.0))
+    with pytest.raises(IdleSpinError, match="no SCHED_IDLE"), TestClient(app):
+        pass
 
 
-def test_serve_refuses_with_the_reason_where_spinners_cannot_run(
+def test_settings_and_cli_carry_idle_spin_s(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("VPLUS_BRIDGE_IDLE_SPIN_S", "2.5")
+    assert Settings().idle_spin_s == 2.5
+    assert build_parser().parse_args(["serve", "--idle-spin-s", "0"]).idle_spin_s == 0.0
+    assert build_parser().parse_args(["serve"]).idle_spin_s is None
+
+
+def test_serve_refuses_an_explicit_setting_with_the_reason(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setattr(idlespin, "unavailable_reason", lambda: "no SCHED_IDLE on this test's machine")
-    assert main(["serve", "--spin-idle-cpus", "--port", "1"]) == 2
+    assert main(["serve", "--idle-spin-s", "1", "--port", "1"]) == 2
     assert "no SCHED_IDLE on this test's machine" in capsys.readouterr().err
 
 
-def test_spinner_entry_point_wants_cpu_and_parent() -> None:
+def test_spinner_entry_point_wants_a_cpu() -> None:
     assert idlespin.main([]) == 2
+    assert idlespin.main(["zero"]) == 2

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import json
+import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
@@ -13,14 +14,17 @@ from fastapi.concurrency import run_in_threadpool
 
 from vplus_bridge import __version__
 from vplus_bridge.api import errors
-from vplus_bridge.api.busypoll import BusyPoll, BusyPollMiddleware
+from vplus_bridge.api.activity import ActivityMiddleware, Listener
+from vplus_bridge.api.busypoll import BusyPoll
 from vplus_bridge.api.deps import require_token
-from vplus_bridge.api.idlespin import IdleSpinners
+from vplus_bridge.api.idlespin import IdleSpinError, IdleSpinners
 from vplus_bridge.api.limits import BodySizeLimit
 from vplus_bridge.api.routers import cells, health, plans, streams
 from vplus_bridge.api.timing import ServerTiming
 from vplus_bridge.settings import Settings, get_settings
 from vplus_bridge.storage import PlanStore
+
+log = logging.getLogger("vplus_bridge")
 
 
 def load_cells_file(store: PlanStore, path: Path) -> None:
@@ -49,8 +53,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         await run_in_threadpool(warm_up)  # the numba kernels, before the first request
         gc.freeze()
         spinners: IdleSpinners = app.state.idle_spinners
-        if settings.spin_idle_cpus:
-            spinners.start()  # IdleSpinError (why not here) fails the start-up
+        if settings.idle_spin_s > 0:
+            try:
+                spinners.start()
+            except IdleSpinError as err:
+                if "idle_spin_s" in settings.model_fields_set:
+                    raise  # asked for explicitly: the start-up fails with the reason
+                log.warning("idle spinners off: %s", err)
         try:
             yield
         finally:
@@ -67,7 +76,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.settings = settings
     app.state.store = PlanStore(settings.database_path)
     app.state.busy_poll = BusyPoll(settings.busy_poll_s)
-    app.state.idle_spinners = IdleSpinners()
+    app.state.idle_spinners = IdleSpinners(settings.idle_spin_s)
     if settings.cells_file is not None:
         load_cells_file(app.state.store, settings.cells_file)
     errors.install(app)
@@ -79,6 +88,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(streams.router)  # authenticates in its handshake
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     app.add_middleware(ServerTiming)
+    listeners: list[Listener] = []
     if settings.busy_poll_s > 0:
-        app.add_middleware(BusyPollMiddleware, poll=app.state.busy_poll)
+        listeners.append(app.state.busy_poll)
+    if settings.idle_spin_s > 0:
+        listeners.append(app.state.idle_spinners)  # no-op while the spinners are not started
+    if listeners:
+        app.add_middleware(ActivityMiddleware, listeners=listeners)
     return app

@@ -47,12 +47,12 @@ def _serve(args: argparse.Namespace) -> int:
         overrides["allow_insecure_bind"] = True
     if args.busy_poll_s is not None:
         overrides["busy_poll_s"] = args.busy_poll_s
-    if args.spin_idle_cpus:
-        overrides["spin_idle_cpus"] = True
+    if args.idle_spin_s is not None:
+        overrides["idle_spin_s"] = args.idle_spin_s
     settings = Settings(**overrides)
     reason = check_bind(settings.host, settings.api_token is not None, settings.allow_insecure_bind)
-    if reason is None and settings.spin_idle_cpus:
-        reason = unavailable_reason()
+    if reason is None and settings.idle_spin_s > 0 and "idle_spin_s" in settings.model_fields_set:
+        reason = unavailable_reason()  # asked for explicitly (a default that cannot run only warns)
     if reason:
         print(f"vplus-bridge: {reason}", file=sys.stderr)
         return 2
@@ -80,9 +80,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="keep the loop awake this long after activity, one core busy (VPLUS_BRIDGE_BUSY_POLL_S; 0 = off)",
     )
     serve.add_argument(
-        "--spin-idle-cpus",
-        action="store_true",
-        help="keep every CPU out of its sleep states with SCHED_IDLE spinners (VPLUS_BRIDGE_SPIN_IDLE_CPUS)",
+        "--idle-spin-s",
+        type=float,
+        default=None,
+        help="keep every CPU spinning at idle priority this long after activity "
+        "(VPLUS_BRIDGE_IDLE_SPIN_S; default 1, 0 = off)",
     )
     serve.add_argument("--log-level", default="info")
     serve.set_defaults(func=_serve)

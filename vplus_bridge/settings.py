@@ -38,10 +38,13 @@ class Settings(BaseSettings):
         description="keep the event loop awake this long after any request or stream message, "
         "trading one busy core for the CPU's wake-up latency (0 = off)",
     )
-    spin_idle_cpus: bool = Field(
-        default=False,
-        description="run a SCHED_IDLE spinner process on every CPU the service may use, so no CPU "
-        "sleeps between requests (Linux, no CPU quota; every CPU then shows 100 % busy)",
+    idle_spin_s: float = Field(
+        default=1.0,
+        ge=0.0,
+        le=86_400.0,
+        description="keep every CPU spinning at idle priority (SCHED_IDLE) this long after any "
+        "request or stream message, so no CPU sleeps between a stream's chunks (0 = off; Linux "
+        "without a CPU quota, else off with a warning unless set explicitly)",
     )
     cells_file: Path | None = Field(default=None, description="JSON {cell_id: cell config} loaded at start")
 

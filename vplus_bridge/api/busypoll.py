@@ -5,7 +5,8 @@ fast state (here, a VM: the same computation runs about 40 % slower just after a
 0.5 ms). A stream sends a chunk every few tens of milliseconds, so its triggering chunk always
 pays that wake-up. With ``busy_poll_s > 0`` the loop does not sleep for ``busy_poll_s`` after
 any HTTP request or WebSocket message: a spinner task yields (``asyncio.sleep(0)``) over and
-over, so the loop polls its sockets with a zero timeout. The cost is one core kept busy during
+over, so the loop polls its sockets with a zero timeout (touched by
+:class:`vplus_bridge.api.activity.ActivityMiddleware`). The cost is one core kept busy during
 that time; other work on the loop is not delayed (the spinner is one more ready callback per
 loop pass). The spinner holds the GIL, so it pauses while a worker thread computes (see
 :meth:`BusyPoll.paused`): a thread would otherwise wait up to the interpreter's switch interval
@@ -18,8 +19,6 @@ import asyncio
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, suppress
-
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 
 class BusyPoll:
@@ -77,29 +76,3 @@ class BusyPoll:
             with suppress(asyncio.CancelledError):
                 await self._task
             self._task = None
-
-
-class BusyPollMiddleware:
-    """ASGI middleware touching ``poll`` on every request start and every message in or out."""
-
-    def __init__(self, app: ASGIApp, poll: BusyPoll) -> None:
-        self.app = app
-        self.poll = poll
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] not in ("http", "websocket"):
-            await self.app(scope, receive, send)
-            return
-        poll = self.poll
-        poll.touch()
-
-        async def touching_receive() -> Message:
-            message = await receive()
-            poll.touch()
-            return message
-
-        async def touching_send(message: Message) -> None:
-            await send(message)
-            poll.touch()
-
-        await self.app(scope, touching_receive, touching_send)
