@@ -122,6 +122,11 @@ def test_bad_chunks_get_a_clear_error(client: TestClient) -> None:
     with client.websocket_connect("/v1/streams") as ws:
         ws.send_text(json.dumps(_header(program_name="MOVE")))
         _expect_error(ws, "program_name")
+    # a geometry the core refuses is refused before any chunk (no "ready")
+    tilted = {"beam_axis": [0, 0, 1], "deflection_axis": [0.6, 0, 0.8], "clamp_point_m": [0, 0, 0]}
+    with client.websocket_connect("/v1/streams") as ws:
+        ws.send_text(json.dumps(_header() | {"geometry": tilted}))
+        assert "perpendicular" in _expect_error(ws, "geometry")["reason"]
 
 
 def test_idle_stream_is_closed(tmp_path: Path) -> None:

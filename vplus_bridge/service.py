@@ -35,8 +35,10 @@ class PlannedProgram:
 
     @cached_property
     def response_json(self) -> str:
-        """The response as JSON text, made once for the store and a stream's plan message."""
-        return json.dumps(self.response, separators=(",", ":"))
+        """The response as JSON text, made once: the POST body, the stored plan and a stream's
+        plan message. Strict JSON: a non-finite number raises ValueError (the estimate's
+        optional figures are written as null before this)."""
+        return json.dumps(self.response, separators=(",", ":"), allow_nan=False)
 
 
 def wide_filter_of(req: PlanRequest) -> SensorFilter:
@@ -79,6 +81,12 @@ def window_arrays(wrench: WrenchIn, field: str, settings: Settings) -> tuple[np.
     return t, w
 
 
+def geometry_of(req: PlanRequest) -> Geometry:
+    """The request's geometry, checked (DampingError for axes not unit or not perpendicular)."""
+    g = req.geometry
+    return Geometry.build(g.beam_axis, g.deflection_axis, g.clamp_point_m, g.signal)
+
+
 def run_plan(
     req: PlanRequest,
     t: np.ndarray,
@@ -86,9 +94,10 @@ def run_plan(
     settings: Settings,
     estimate: SignalEstimate | None = None,
     wide: tuple[np.ndarray, np.ndarray] | None = None,
+    geometry: Geometry | None = None,
 ) -> Plan:
-    g = req.geometry
-    geometry = Geometry.build(g.beam_axis, g.deflection_axis, g.clamp_point_m, g.signal)
+    """The core's plan for a request; ``geometry``: :func:`geometry_of` the request, made already."""
+    geometry = geometry or geometry_of(req)
     wp = req.workpiece
     cycle = req.robot.cycle_s if req.robot is not None else settings.cycle_s
     return plan(
@@ -187,11 +196,12 @@ def plan_from_arrays(
     settings: Settings,
     estimate: SignalEstimate | None = None,
     wide: tuple[np.ndarray, np.ndarray] | None = None,
+    geometry: Geometry | None = None,
 ) -> PlannedProgram:
     check_name(req.program_name)
     if wide is None and req.wrench_wide is not None:
         wide = window_arrays(req.wrench_wide, "wrench_wide", settings)
-    p = run_plan(req, t, w, settings, estimate, wide)
+    p = run_plan(req, t, w, settings, estimate, wide, geometry)
     plan_id = uuid.uuid4().hex
     created = datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
     header = _header(plan_id, created, req, p)

@@ -34,7 +34,7 @@ from vplus_bridge.core.estimate import SignalEstimate
 from vplus_bridge.core.extrema import estimate_extrema
 from vplus_bridge.core.fit import estimate_fit
 from vplus_bridge.core.geometry import Geometry, estimate_deflection_axis, scalar_signal
-from vplus_bridge.service import PlannedProgram, plan_from_arrays, store_plan
+from vplus_bridge.service import PlannedProgram, geometry_of, plan_from_arrays, store_plan
 from vplus_bridge.settings import Settings
 from vplus_bridge.storage import PlanStore
 from vplus_bridge.vplus.names import check_name
@@ -124,11 +124,17 @@ class WindowBuffer:
 
 
 def readiness(
-    req: PlanRequest, t: np.ndarray, w: np.ndarray, min_periods: float = FIT_READY_PERIODS
+    req: PlanRequest,
+    t: np.ndarray,
+    w: np.ndarray,
+    min_periods: float = FIT_READY_PERIODS,
+    geometry: Geometry | None = None,
 ) -> tuple[SignalEstimate | None, str, float]:
-    """Is the estimate reliable yet? ``(estimate or None, status, trigger_time_s)``."""
-    g = req.geometry
-    geometry = Geometry.build(g.beam_axis, g.deflection_axis, g.clamp_point_m, g.signal)
+    """Is the estimate reliable yet? ``(estimate or None, status, trigger_time_s)``.
+
+    ``geometry``: the request's, made once per stream (:func:`vplus_bridge.service.geometry_of`).
+    """
+    geometry = geometry or geometry_of(req)
     try:
         d = geometry.deflection_axis
         if d is None:
@@ -148,13 +154,18 @@ def readiness(
 
 
 def _plan_when_ready(
-    req: PlanRequest, t: np.ndarray, w: np.ndarray, settings: Settings, store: PlanStore
+    req: PlanRequest,
+    geometry: Geometry,
+    t: np.ndarray,
+    w: np.ndarray,
+    settings: Settings,
+    store: PlanStore,
 ) -> tuple[PlannedProgram | None, str, float]:
     """Per chunk, in one go: the readiness check and, once ready, plan and storage."""
-    ready, status, trigger = readiness(req, t, w)
+    ready, status, trigger = readiness(req, t, w, geometry=geometry)
     if ready is None:
         return None, status, trigger
-    planned = plan_from_arrays(req, t, w, settings, ready)
+    planned = plan_from_arrays(req, t, w, settings, ready, geometry=geometry)
     store_plan(store, planned, req)
     return planned, status, trigger
 
@@ -191,6 +202,7 @@ async def stream(ws: WebSocket) -> None:
             return
         try:
             check_name(req.program_name)
+            geometry = geometry_of(req)
         except DampingError as err:
             await _send_error(ws, err.field, err.reason, 1003)
             return
@@ -217,7 +229,7 @@ async def stream(ws: WebSocket) -> None:
             window_s = float(t[-1] - t[0])
             try:
                 planned, status, trigger = await run_sized(
-                    t.size, ws.app.state.busy_poll, _plan_when_ready, req, t, w, settings, store
+                    t.size, ws.app.state.busy_poll, _plan_when_ready, req, geometry, t, w, settings, store
                 )
             except DampingError as err:
                 await _send_error(ws, err.field, err.reason, 1003)
