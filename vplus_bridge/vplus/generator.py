@@ -66,7 +66,9 @@ def _header(name: str, header: ProgramHeader) -> list[str]:
 
 
 def _motion_block(name: str, count: int, dur: Sequence[float], move: str, target: str) -> list[str]:
-    lines = [f"    dur[{i + 1}] = {_f(d)}" for i, d in enumerate(dur)]
+    if min(dur, default=1.0) <= 0:
+        raise ValueError("segment durations must be positive")
+    lines = [f"    dur[{i}] = {d:.4f}" for i, d in enumerate(dur, start=1)]  # > 0: no "-0.0000"
     lines += [
         f"    n = {count}",
         "    IF wait > 0 THEN",
@@ -103,8 +105,11 @@ def program_samples(t_s: FloatArray) -> NDArray[np.intp]:
     """
     idx = np.arange(len(t_s))
     if len(t_s) >= 3:
-        d = np.diff(t_s)
-        if d[-1] < 0.5 * float(np.median(d[:-1])):
+        d = np.diff(t_s).tolist()
+        others = sorted(d[:-1])  # a few dozen values: sorting beats np.median's overhead
+        mid = len(others) // 2
+        median = others[mid] if len(others) % 2 else 0.5 * (others[mid - 1] + others[mid])
+        if d[-1] < 0.5 * median:
             idx = np.delete(idx, len(t_s) - 2)
     return idx
 
@@ -170,11 +175,18 @@ def cartesian_program(
         "    ; no robot model: offsets in the tool frame, which must be the sensor frame (TOOL)",
         "    HERE start",
     ]
-    for i, v in enumerate(values[1:].tolist(), start=1):
-        args = _row(tool_offset(kind, axis_sensor, clamp_point_m, v))
-        lines.append(f"    SET pt[{i}] = start:TRANS({args})")
+    offsets = tool_offsets(kind, axis_sensor, clamp_point_m, values[1:])
+    lines += [f"    SET pt[{i}] = start:TRANS({_row(row)})" for i, row in enumerate(offsets, start=1)]
     lines += _motion_block(name, n, segment_durations(t_s), "MOVES", "pt")
     return "\r\n".join(lines) + "\r\n"
+
+
+def tool_offsets(kind: str, axis: FloatArray, clamp_m: FloatArray, values: FloatArray) -> list[list[float]]:
+    """:func:`tool_offset` of each motion value (translations in one array operation)."""
+    if kind == "translation":
+        mm = np.outer(np.asarray(values, dtype=float) * 1000.0, np.asarray(axis, dtype=float))
+        return np.column_stack([mm, np.zeros((mm.shape[0], 3))]).tolist()
+    return [list(tool_offset(kind, axis, clamp_m, v)) for v in np.asarray(values, dtype=float).tolist()]
 
 
 def tool_offset(kind: str, axis: FloatArray, clamp_m: FloatArray, value: float) -> tuple[float, ...]:
