@@ -13,6 +13,7 @@ import pytest
 from api_support import REST_JOINTS, body, robot, steel_window
 from fastapi.testclient import TestClient
 
+from vplus_bridge.api.schemas import PlanResponse
 from vplus_bridge.app import create_app
 from vplus_bridge.robot.rx130 import forward
 from vplus_bridge.robot.transforms import from_rpy
@@ -308,3 +309,26 @@ def test_cells_from_the_settings_file(tmp_path: Path) -> None:
         assert c.post("/v1/cells/nope/damp").status_code == 404
         assert c.delete("/v1/cells/line-3").status_code == 204
         assert c.get("/v1/cells/line-3").status_code == 404
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        {},
+        {"robot": robot()},
+        {"profile": "cosine", "model": "translational"},
+        {"model": "rotational", "robot": robot()},
+        {"workpiece": {"length_m": 0.53, "mass_kg": 0.035, "grip_length_m": 0.03, "calibrated": True}},
+        {"wrench_wide": {"t0_s": float(T[0]), "sample_rate_hz": 1000.0, "samples": W.tolist()}},
+    ],
+    ids=["default", "robot", "cosine-translational", "rotational-robot", "calibrated", "wide"],
+)
+def test_post_body_is_the_response_model_and_the_stored_plan(client: TestClient, extra: dict) -> None:
+    # POST sends the stored JSON text as it is (no second serialisation): it must be exactly
+    # what the response model writes, every optional field included, and what GET returns
+    r = client.post("/v1/plans", json=body(T, W, **extra))
+    assert r.status_code == 201, r.text
+    assert r.headers["content-type"] == "application/json"
+    plan = r.json()
+    assert PlanResponse.model_validate(plan).model_dump(mode="json") == plan
+    assert client.get(f"/v1/plans/{plan['id']}").json() == plan

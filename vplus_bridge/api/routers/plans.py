@@ -21,17 +21,20 @@ router = APIRouter(prefix="/v1/plans", tags=["plans"], route_class=FastJSONRoute
 @router.post("", status_code=status.HTTP_201_CREATED, response_model=PlanResponse)
 async def create_plan(
     req: PlanRequest, settings: SettingsDep, store: StoreDep, poll: BusyPollDep
-) -> dict[str, Any]:
+) -> Response:
     """Estimate the oscillation in the wrench window and plan one adjustment motion."""
     samples = req.wrench.sample_count() + (req.wrench_wide.sample_count() if req.wrench_wide else 0)
-    return await run_sized(samples, poll, _plan_and_store, req, settings, store)
+    text = await run_sized(samples, poll, _plan_and_store, req, settings, store)
+    # the stored JSON text as it is: the body a stream's plan message carries, made once (its
+    # fields are the response model's, which the tests hold it to)
+    return Response(text, status_code=status.HTTP_201_CREATED, media_type="application/json")
 
 
-def _plan_and_store(req: PlanRequest, settings: Settings, store: PlanStore) -> dict[str, Any]:
+def _plan_and_store(req: PlanRequest, settings: Settings, store: PlanStore) -> str:
     """The whole request in one go (inline or one worker-thread hop): plan, program, storage."""
     planned = make_plan(req, settings)
     store_plan(store, planned, req)
-    return planned.response
+    return planned.response_json
 
 
 @router.get("", response_model=PlanList)
