@@ -178,6 +178,33 @@ def test_bad_inputs_name_the_field_and_the_reason(client: TestClient) -> None:
     _fails(client, body(T, W) | {"half_periods": 0}, "half_periods", "greater than or equal to 1")
     _fails(client, body(T, W) | {"robot": robot([0, 170, 0, 0, 0, 0])}, "joints_deg", "outside its range")
     _fails(client, body(T, W) | {"unknown": 1}, "unknown", "extra")
+
+
+def test_numbers_sent_as_strings_or_booleans_are_refused(client: TestClient) -> None:
+    as_text = W.tolist()
+    as_text[3][1] = "0.25"
+    _fails(
+        client,
+        body(T, W) | {"wrench": {"t0_s": 0.0, "sample_rate_hz": 1000.0, "samples": as_text}},
+        "samples",
+        "valid number",
+    )
+    as_bool = W.tolist()
+    as_bool[0][0] = True
+    _fails(
+        client,
+        body(T, W) | {"wrench": {"t0_s": 0.0, "sample_rate_hz": 1000.0, "samples": as_bool}},
+        "samples",
+        "valid number",
+    )
+    _fails(
+        client, body(T, W) | {"workpiece": {"length_m": "0.53", "mass_kg": 0.035}}, "length_m", "valid number"
+    )
+    _fails(client, body(T, W) | {"half_periods": 2.5}, "half_periods", "integer")
+    # integers stay lax about a whole float, and floats take JSON integers
+    ok = client.post("/v1/plans", json=body(T, W) | {"half_periods": 2.0, "earliest_start_s": int(T[-1]) + 1})
+    assert ok.status_code == 201, ok.text
+    assert ok.json()["motion"]["half_periods"] == 2
     _fails(client, body(T, W) | {"program_name": "9lives"}, "program_name", "start with a letter")
     _fails(client, body(T, W) | {"program_name": "a_very_long_program"}, "program_name", "1 to 15 characters")
     _fails(client, body(T, W) | {"program_name": "MOVE"}, "program_name", "reserved")

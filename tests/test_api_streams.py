@@ -122,6 +122,18 @@ def test_bad_chunks_get_a_clear_error(client: TestClient) -> None:
     with client.websocket_connect("/v1/streams") as ws:
         ws.send_text(json.dumps(_header(program_name="MOVE")))
         _expect_error(ws, "program_name")
+    # numbers as strings or booleans are refused, as POST refuses them
+    for bad_value, field in (("0.25", "chunk.samples"), (True, "chunk.samples"), ("t", "chunk.t_s")):
+        rows, times = W[:CHUNK].tolist(), T[:CHUNK].tolist()
+        if field == "chunk.t_s":
+            times[2] = bad_value
+        else:
+            rows[2][1] = bad_value
+        with client.websocket_connect("/v1/streams") as ws:
+            ws.send_text(json.dumps(_header()))
+            ws.receive_json()
+            ws.send_text(json.dumps({"t_s": times, "samples": rows}))
+            assert "not strings or booleans" in _expect_error(ws, field)["reason"]
     # a geometry the core refuses is refused before any chunk (no "ready")
     tilted = {"beam_axis": [0, 0, 1], "deflection_axis": [0.6, 0, 0.8], "clamp_point_m": [0, 0, 0]}
     with client.websocket_connect("/v1/streams") as ws:

@@ -18,7 +18,11 @@ EstimatorName = Literal["fit", "extrema"]
 
 
 class Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    """Request models: unknown fields, NaN/inf, and numbers sent as strings or booleans are refused
+    (``strict``: ``"0.53"`` or ``true`` is not a length or a force). Integer fields stay lax, so
+    ``2.0`` is still 2 (a float-minded client's ``half_periods``); ``2.5`` is refused."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, strict=True)
 
 
 class WorkpieceIn(Strict):
@@ -131,7 +135,7 @@ class FilterDelay(Strict):
 
 class FilterJR3(Strict):
     kind: Literal["jr3"]
-    stage: int = Field(ge=0, le=6)
+    stage: int = Field(ge=0, le=6, strict=False)
 
 
 class FilterIIR(Strict):
@@ -162,7 +166,7 @@ class PlanOptions(Strict):
 
     workpiece: WorkpieceIn
     model: ModelName = "cantilever"
-    half_periods: int = Field(default=2, ge=1, le=16)
+    half_periods: int = Field(default=2, ge=1, le=16, strict=False)
     profile: ProfileName = "smooth"
     motion_kind: MotionKind | None = None
     estimator: EstimatorName = "fit"

@@ -52,6 +52,11 @@ class StreamError(Exception):
         self.field, self.reason = field, reason
 
 
+def _numbers(values: list[object]) -> bool:
+    """Every value is a JSON number: an int or a float, not a bool or a string (as POST holds them)."""
+    return all(type(x) is float or type(x) is int for x in values)
+
+
 class WindowBuffer:
     """The samples received so far, checked as they arrive."""
 
@@ -70,8 +75,11 @@ class WindowBuffer:
             raise StreamError("chunk", f"not JSON: {err.msg}") from err
         if not isinstance(msg, dict) or set(msg) - {"t_s", "samples"} or "samples" not in msg:
             raise StreamError("chunk", 'a JSON chunk is {"t_s": [...], "samples": [[6 values], ...]}')
+        rows = msg["samples"]
+        if not isinstance(rows, list) or not all(isinstance(r, list) and _numbers(r) for r in rows):
+            raise StreamError("chunk.samples", "samples must be rows of 6 numbers (not strings or booleans)")
         try:
-            w = np.asarray(msg["samples"], dtype=float)
+            w = np.asarray(rows, dtype=float)
         except (TypeError, ValueError) as err:
             raise StreamError("chunk.samples", "samples must be rows of 6 numbers") from err
         if w.ndim != 2 or w.shape[1] != 6:
@@ -79,6 +87,8 @@ class WindowBuffer:
                 "chunk.samples", f"each sample must be [fx, fy, fz, mx, my, mz]; got shape {w.shape}"
             )
         if "t_s" in msg:
+            if not isinstance(msg["t_s"], list) or not _numbers(msg["t_s"]):
+                raise StreamError("chunk.t_s", "t_s must be numbers (not strings or booleans)")
             try:
                 t = np.asarray(msg["t_s"], dtype=float)
             except (TypeError, ValueError) as err:
