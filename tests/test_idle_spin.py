@@ -233,3 +233,30 @@ def test_serve_refuses_an_explicit_setting_with_the_reason(
 def test_spinner_entry_point_wants_a_cpu() -> None:
     assert idlespin.main([]) == 2
     assert idlespin.main(["zero"]) == 2
+
+
+@linux_only
+def test_a_spinner_that_cannot_start_stops_the_others(monkeypatch: pytest.MonkeyPatch) -> None:
+    started: list[subprocess.Popen[bytes]] = []
+    real_popen = subprocess.Popen
+
+    def popen_once(*args: object, **kwargs: object) -> subprocess.Popen[bytes]:
+        if started:
+            raise OSError("no more processes")
+        started.append(real_popen(*args, **kwargs))  # type: ignore[call-overload]
+        return started[0]
+
+    monkeypatch.setattr(idlespin.subprocess, "Popen", popen_once)
+    spinners = IdleSpinners(1.0, cpus=[0, 0])
+    with pytest.raises(IdleSpinError, match="CPU 0: no more processes"):
+        spinners.start()
+    assert spinners.pids == [] and _wait_gone([started[0].pid])
+
+
+@linux_only
+def test_a_spinner_refused_its_policy_exits_instead_of_spinning(monkeypatch: pytest.MonkeyPatch) -> None:
+    def refuse(*args: object) -> None:
+        raise PermissionError("not allowed here")
+
+    monkeypatch.setattr(idlespin.os, "sched_setscheduler", refuse)
+    assert idlespin.spin(0) == 1

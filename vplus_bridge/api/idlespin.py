@@ -143,11 +143,15 @@ class IdleSpinners:
             raise IdleSpinError(reason)
         cpus = sorted(self._cpus if self._cpus is not None else os.sched_getaffinity(0))
         for cpu in cpus:
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "vplus_bridge.api.idlespin", str(cpu)],
-                stdin=subprocess.PIPE,
-                stdout=subprocess.DEVNULL,
-            )
+            try:
+                proc = subprocess.Popen(
+                    [sys.executable, "-m", "vplus_bridge.api.idlespin", str(cpu)],
+                    stdin=subprocess.PIPE,
+                    stdout=subprocess.DEVNULL,
+                )
+            except OSError as err:
+                self.stop()  # all or none
+                raise IdleSpinError(f"could not start the idle spinner for CPU {cpu}: {err}") from err
             self._procs.append(proc)
             try:  # at once, so the interpreter's start-up already runs at idle priority
                 os.sched_setscheduler(proc.pid, os.SCHED_IDLE, os.sched_param(0))
@@ -218,9 +222,17 @@ def _die_with_parent() -> None:
 
 
 def spin(cpu: int, commands: int = 0) -> int:
-    """Pin to ``cpu`` under ``SCHED_IDLE``; spin or park as told on fd ``commands``, until EOF."""
-    os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-    os.sched_setaffinity(0, {cpu})
+    """Pin to ``cpu`` under ``SCHED_IDLE``; spin or park as told on fd ``commands``, until EOF.
+
+    Never spins at normal priority: where the policy or the pinning is refused, it says so in
+    one line and exits with 1.
+    """
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        os.sched_setaffinity(0, {cpu})
+    except OSError as err:
+        print(f"vplus-bridge idle spinner (CPU {cpu}): not started: {err}", file=sys.stderr)
+        return 1
     _die_with_parent()
     spinning = False
     while True:
