@@ -18,7 +18,8 @@ that use it); ``no_idle_spin`` (``VPLUS_BRIDGE_IDLE_SPIN_S=0``, the CPUs sleep w
   20 ms): latency from sending the triggering chunk to receiving the plan message (an asyncio
   client), and the server's own processing latency (``latency_ms``);
 - the share of CPU time the host took from this VM meanwhile (``steal_fraction``, Linux).
-Writes benchmarks/results/speed.json. Targets: POST p99 <= 10 ms; stream p99 <= 5 ms.
+Writes benchmarks/results/speed.json and speed.png (the fraction of requests slower than each
+latency, per configuration; ``--no-plot`` skips it). Targets: POST p99 <= 10 ms; stream p99 <= 5 ms.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import httpx
 import numpy as np
@@ -46,6 +48,8 @@ RESULTS = Path(__file__).parent / "results"
 STREAM_CHUNK = 20  # samples per chunk: 20 ms at 1 kHz, sent at that pace
 STREAM_BACKLOG = 300  # samples in a stream's first chunk (not paced)
 CONFIGURATIONS = ("default", "busy_poll", "no_idle_spin", "no_idle_spin_busy_poll")
+POST_TARGET_MS = 10.0  # the issue's p99 targets
+STREAM_TARGET_MS = 5.0
 
 
 def _body(t: np.ndarray, w: np.ndarray) -> dict:
@@ -72,7 +76,8 @@ def _server_ms(r: httpx.Response) -> float:
     return float(r.headers["server-timing"].split("dur=")[1])
 
 
-def _post_series(c: httpx.Client, payload: bytes, n: int, label: str) -> dict[str, dict[str, float]]:
+def _post_series(c: httpx.Client, payload: bytes, n: int, label: str) -> dict[str, Any]:
+    """``n`` POSTs: stats at the client and inside the server, and the client's times (``raw``, ms)."""
     headers = {"content-type": "application/json"}
     for _ in range(20):
         assert c.post("/v1/plans", content=payload, headers=headers).status_code == 201
@@ -86,7 +91,7 @@ def _post_series(c: httpx.Client, payload: bytes, n: int, label: str) -> dict[st
         if i % 50 == 0:
             print(f"\r{label} {i}/{n}", end="", file=sys.stderr)
     print(file=sys.stderr)
-    return {"client": _stats(ms), "server": _stats(server)}
+    return {"client": _stats(ms), "server": _stats(server), "raw": ms}
 
 
 def _stats(ms: list[float]) -> dict[str, float]:
@@ -170,13 +175,13 @@ def _concurrent(url: str, payload: bytes, clients: int, per_client: int) -> dict
     }
 
 
-def _streams(port: int, t: np.ndarray, w: np.ndarray, n: int, label: str) -> dict[str, object]:
+def _streams(port: int, t: np.ndarray, w: np.ndarray, n: int, label: str) -> dict[str, Any]:
     """``n`` streams from an asyncio client (one thread: the sync client hands every frame from
     its reader thread to the caller, a second wake-up that is the client's, not the service's)."""
     return asyncio.run(_streams_async(port, t, w, n, label))
 
 
-async def _streams_async(port: int, t: np.ndarray, w: np.ndarray, n: int, label: str) -> dict[str, object]:
+async def _streams_async(port: int, t: np.ndarray, w: np.ndarray, n: int, label: str) -> dict[str, Any]:
     header = _body(t, w)
     header["wrench"] = {"t0_s": float(t[0]), "sample_rate_hz": 1000.0}
     client_ms, server_ms = [], []
@@ -203,7 +208,12 @@ async def _streams_async(port: int, t: np.ndarray, w: np.ndarray, n: int, label:
                 await asyncio.sleep(max(0.0, STREAM_CHUNK / 1000.0 - (time.perf_counter() - t_send)))
         print(f"\r{label} {k + 1}/{n}", end="", file=sys.stderr)
     print(file=sys.stderr)
-    return {"chunk_samples": STREAM_CHUNK, "client": _stats(client_ms), "server": _stats(server_ms)}
+    return {
+        "chunk_samples": STREAM_CHUNK,
+        "client": _stats(client_ms),
+        "server": _stats(server_ms),
+        "raw": {"client": client_ms, "server": server_ms},
+    }
 
 
 def _cpu_ticks() -> tuple[int, int] | None:
@@ -228,21 +238,62 @@ def _rows(t: np.ndarray, w: np.ndarray) -> bytes:
     return np.column_stack([t, w]).astype("<f8").tobytes()
 
 
-def _measure(url: str, args: argparse.Namespace, t: np.ndarray, w: np.ndarray, label: str) -> dict:
+def _measure(
+    url: str, args: argparse.Namespace, t: np.ndarray, w: np.ndarray, label: str
+) -> tuple[dict[str, Any], dict[str, list[float]]]:
+    """One server's figures, and the raw latencies (ms) the plot shows."""
     port = int(url.rsplit(":", 1)[1])
     payload = json.dumps(_body(t, w)).encode()
-    out: dict[str, object] = {}
+    out: dict[str, Any] = {}
     with httpx.Client(base_url=url, timeout=30) as c:
         post = _post_series(c, payload, args.requests, f"{label}: POST")
         b64 = json.dumps(_body_base64(t, w)).encode()
         post_b64 = _post_series(c, b64, args.requests, f"{label}: POST base64")
-    raw = _raw_post_series(port, payload, args.requests, f"{label}: POST, minimal client")
+    minimal = _raw_post_series(port, payload, args.requests, f"{label}: POST, minimal client")
     out["post"] = {**post["client"], "server": post["server"]}
     out["post_base64"] = {**post_b64["client"], "server": post_b64["server"]}
-    out["post_minimal_client"] = {**raw["client"], "server": raw["server"]}
+    out["post_minimal_client"] = {**minimal["client"], "server": minimal["server"]}
     out["concurrent"] = _concurrent(url, payload, args.clients, args.per_client)
-    out["stream"] = _streams(port, t, w, args.streams, f"{label}: stream")
-    return out
+    stream = _streams(port, t, w, args.streams, f"{label}: stream")
+    stream_ms = stream.pop("raw")
+    out["stream"] = stream
+    latencies = {
+        "post": post["raw"],
+        "stream_client": stream_ms["client"],
+        "stream_server": stream_ms["server"],
+    }
+    return out, latencies
+
+
+def plot_latency(raw: dict[str, dict[str, list[float]]], path: Path) -> None:
+    """Fraction of requests slower than x (log scale), per configuration, with the targets."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = (
+        ("post", "POST /v1/plans, JSON, at the client", POST_TARGET_MS),
+        ("stream_server", "stream: inside the service (latency_ms)", STREAM_TARGET_MS),
+        ("stream_client", "stream: at the client", STREAM_TARGET_MS),
+    )
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4), sharey=True)
+    for ax, (key, title, target) in zip(axes, panels, strict=True):
+        for name, series in raw.items():
+            ms = np.sort(np.asarray(series[key]))
+            slower = 1.0 - np.arange(ms.size) / ms.size
+            ax.step(ms, slower, where="post", label=name)
+        ax.axvline(target, color="k", ls="--", lw=0.8)
+        ax.axhline(0.01, color="grey", ls=":", lw=0.8)
+        ax.set_yscale("log")
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("latency (ms); dashed: target")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("fraction slower (dotted: 1 %, the p99)")
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> dict[str, object]:
@@ -260,6 +311,7 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
         help=f"comma-separated server configurations, from {', '.join(CONFIGURATIONS)}",
     )
     ap.add_argument("--out", type=Path, default=RESULTS / "speed.json", help="the results file")
+    ap.add_argument("--no-plot", action="store_true", help="no latency plot (beside --out, .png)")
     args = ap.parse_args(argv)
     names = [n for n in args.configs.split(",") if n]
     unknown = sorted(set(names) - set(CONFIGURATIONS))
@@ -286,14 +338,17 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     # stall it mid-request and show up in both its and the server's times: keep the loaded
     # modules out of them, as the service does.
     gc.freeze()
+    raw: dict[str, dict[str, list[float]]] = {}
     for name, extra in configurations.items():
         env = {"VPLUS_BRIDGE_DATABASE_PATH": str(Path(tmp) / f"bench-{name}.sqlite3"), **extra}
         with running("vplus_bridge.cli", env, Path(tmp)) as url:
             before = _cpu_ticks()
-            measured = _measure(url, args, t, w, name)
+            measured, raw[name] = _measure(url, args, t, w, name)
             out[name] = {"env": extra, "steal_fraction": _steal_fraction(before, _cpu_ticks()), **measured}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=2) + "\n")
+    if not args.no_plot:
+        plot_latency(raw, args.out.with_suffix(".png"))
     print(json.dumps(out, indent=2))
     return out
 

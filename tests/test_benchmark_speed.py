@@ -25,6 +25,7 @@ def test_speed_benchmark_smoke(tmp_path: Path) -> None:
         ]
     )  # fmt: skip
     assert json.loads(out_file.read_text()) == out
+    assert out_file.with_suffix(".png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # the latency plot
     assert list(out)[2:] == list(CONFIGURATIONS)
     for name in CONFIGURATIONS:
         run = out[name]
