@@ -134,6 +134,18 @@ def test_bad_chunks_get_a_clear_error(client: TestClient) -> None:
             ws.receive_json()
             ws.send_text(json.dumps({"t_s": times, "samples": rows}))
             assert "not strings or booleans" in _expect_error(ws, field)["reason"]
+    # an integer beyond float range is bad data, not a server fault
+    for field in ("chunk.samples", "chunk.t_s"):
+        rows, times = W[:CHUNK].tolist(), T[:CHUNK].tolist()
+        if field == "chunk.t_s":
+            times[2] = 10**400
+        else:
+            rows[2][1] = 10**400
+        with client.websocket_connect("/v1/streams") as ws:
+            ws.send_text(json.dumps(_header()))
+            ws.receive_json()
+            ws.send_text(json.dumps({"t_s": times, "samples": rows}))
+            assert "finite" in _expect_error(ws, field)["reason"]
     # a geometry the core refuses is refused before any chunk (no "ready")
     tilted = {"beam_axis": [0, 0, 1], "deflection_axis": [0.6, 0, 0.8], "clamp_point_m": [0, 0, 0]}
     with client.websocket_connect("/v1/streams") as ws:

@@ -80,8 +80,8 @@ class WindowBuffer:
             raise StreamError("chunk.samples", "samples must be rows of 6 numbers (not strings or booleans)")
         try:
             w = np.asarray(rows, dtype=float)
-        except (TypeError, ValueError) as err:
-            raise StreamError("chunk.samples", "samples must be rows of 6 numbers") from err
+        except (TypeError, ValueError, OverflowError) as err:  # ragged rows; an integer beyond float
+            raise StreamError("chunk.samples", "samples must be rows of 6 finite numbers") from err
         if w.ndim != 2 or w.shape[1] != 6:
             raise StreamError(
                 "chunk.samples", f"each sample must be [fx, fy, fz, mx, my, mz]; got shape {w.shape}"
@@ -91,8 +91,8 @@ class WindowBuffer:
                 raise StreamError("chunk.t_s", "t_s must be numbers (not strings or booleans)")
             try:
                 t = np.asarray(msg["t_s"], dtype=float)
-            except (TypeError, ValueError) as err:
-                raise StreamError("chunk.t_s", "t_s must be numbers") from err
+            except OverflowError as err:  # an integer beyond float
+                raise StreamError("chunk.t_s", "t_s must be finite numbers") from err
             if t.shape != (w.shape[0],):
                 raise StreamError("chunk.t_s", f"{t.size} times for {w.shape[0]} samples")
         else:
