@@ -17,6 +17,7 @@ All numbers are written with at most 4 decimals (V+ reals are 32-bit: ~7 signifi
 from __future__ import annotations
 
 import math
+import statistics
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -106,10 +107,7 @@ def program_samples(t_s: FloatArray) -> NDArray[np.intp]:
     idx = np.arange(len(t_s))
     if len(t_s) >= 3:
         d = np.diff(t_s).tolist()
-        others = sorted(d[:-1])  # a few dozen values: sorting beats np.median's overhead
-        mid = len(others) // 2
-        median = others[mid] if len(others) % 2 else 0.5 * (others[mid - 1] + others[mid])
-        if d[-1] < 0.5 * median:
+        if d[-1] < 0.5 * statistics.median(d[:-1]):  # a few dozen values: cheaper than np.median
             idx = np.delete(idx, len(t_s) - 2)
     return idx
 
