@@ -143,8 +143,8 @@ def _estimate_out(p: Plan) -> dict[str, Any]:
         "method": est.method,
         "phase_rad": q.phase_rad,
         "uncertainty": {k: float(v) for k, v in est.std.items() if math.isfinite(v)},
-        # optional fields present as null, as the response model writes them (a stream's plan
-        # message is this dict as it is; POST and GET go through the model)
+        # optional fields present as null, as the response model writes them (the POST body,
+        # the stored plan and a stream's plan message are this dict's JSON as it is)
         "second_mode": None,
         "sensed_workpiece": None,
     }
